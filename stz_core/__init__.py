@@ -1,0 +1,1 @@
+"""Kothari-Elbanna STZ model of a sheared granular gouge layer."""

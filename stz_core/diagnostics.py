@@ -1,0 +1,163 @@
+"""Measures of localization and of stick-slip, as pure functions of the outputs."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+#: A stress drop counts as an event when it exceeds this fraction of the run's peak stress.
+DROP_THRESHOLD = 0.005
+#: The steady stress is the mean over this final fraction of the imposed strain.
+STEADY_FRACTION = 0.2
+
+
+def localization_fraction(y: np.ndarray, gdot_pl: np.ndarray, window: float, thickness: float) -> float:
+    """Share of the plastic flow integral carried by a window of width
+    ``window * thickness`` centred on the peak of |gdot_pl| (shifted to stay
+    inside the layer).  Uniform flow gives ``window``; a band narrower than the
+    window gives about 1.  With no flow at all it returns ``window``.
+    """
+    g = np.abs(np.asarray(gdot_pl, dtype=float))
+    n = g.size
+    dy = thickness / n
+    total = g.sum() * dy
+    if not np.isfinite(total) or total <= 0.0:
+        return float(window)
+    w = window * thickness
+    centre = float(y[int(np.argmax(g))])
+    lo = min(max(centre - 0.5 * w, -0.5 * thickness), 0.5 * thickness - w)
+    hi = lo + w
+    left = y - 0.5 * dy
+    right = y + 0.5 * dy
+    overlap = np.clip(np.minimum(right, hi) - np.maximum(left, lo), 0.0, None)
+    return float(min(1.0, (g * overlap).sum() / total))
+
+
+def band_width(y: np.ndarray, gdot_pl: np.ndarray) -> float:
+    """Full width at half maximum of |gdot_pl| around its peak, m (linear
+    interpolation at the crossings; clipped at the layer's faces)."""
+    g = np.abs(np.asarray(gdot_pl, dtype=float))
+    n = g.size
+    dy = float(y[1] - y[0]) if n > 1 else 1.0
+    i = int(np.argmax(g))
+    half = 0.5 * g[i]
+    if not np.isfinite(half) or half <= 0.0:
+        return float(n * dy)
+    j = i
+    while j > 0 and g[j - 1] >= half:
+        j -= 1
+    if j == 0:
+        left = y[0] - 0.5 * dy
+    else:
+        left = y[j - 1] + dy * (half - g[j - 1]) / (g[j] - g[j - 1])
+    k = i
+    while k < n - 1 and g[k + 1] >= half:
+        k += 1
+    if k == n - 1:
+        right = y[-1] + 0.5 * dy
+    else:
+        right = y[k] + dy * (g[k] - half) / (g[k] - g[k + 1])
+    return float(right - left)
+
+
+@dataclass(frozen=True)
+class StressDrop:
+    """One drop from a local peak to the following trough."""
+
+    strain_peak: float
+    strain_trough: float
+    stress_peak: float
+    stress_trough: float
+
+    @property
+    def size(self) -> float:
+        """Stress drop, in the unit of the stress given."""
+        return self.stress_peak - self.stress_trough
+
+
+def stress_drops(strain: np.ndarray, stress: np.ndarray, min_drop: float) -> list[StressDrop]:
+    """Peak-to-trough drops larger than ``min_drop``, found with hysteresis
+    ``min_drop`` so that solver noise is not counted."""
+    drops: list[StressDrop] = []
+    s = np.asarray(stress, dtype=float)
+    e = np.asarray(strain, dtype=float)
+    if s.size < 3:
+        return drops
+    i_peak = 0
+    i_trough = 0
+    falling = False
+    for i in range(1, s.size):
+        if not falling:
+            if s[i] >= s[i_peak]:
+                i_peak = i
+            elif s[i_peak] - s[i] > min_drop:
+                falling = True
+                i_trough = i
+        else:
+            if s[i] <= s[i_trough]:
+                i_trough = i
+            elif s[i] - s[i_trough] > min_drop:
+                drops.append(StressDrop(e[i_peak], e[i_trough], s[i_peak], s[i_trough]))
+                falling = False
+                i_peak = i
+    if falling:
+        drops.append(StressDrop(e[i_peak], e[i_trough], s[i_peak], s[i_trough]))
+    return drops
+
+
+@dataclass(frozen=True)
+class RunDiagnostics:
+    """Whole-run measures: peak and steady stress, and stick-slip events.
+
+    The first drop is the post-yield softening; stick-slip events are the
+    drops after it.
+    """
+
+    peak_stress: float
+    strain_at_peak: float
+    steady_stress: float
+    n_drops: int
+    stick_slip_events: int
+    event_sizes: list[float]
+    mean_event_size: float
+    recurrence_strain: float
+    final_localization_fraction: float
+    final_band_width: float
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain JSON-friendly form."""
+        return asdict(self)
+
+
+def run_diagnostics(
+    strain: np.ndarray,
+    stress: np.ndarray,
+    localization: np.ndarray,
+    width: np.ndarray,
+    drop_threshold: float = DROP_THRESHOLD,
+) -> RunDiagnostics:
+    """Summarise a run from its output series (stress in Pa)."""
+    strain = np.asarray(strain, dtype=float)
+    stress = np.asarray(stress, dtype=float)
+    i_peak = int(np.argmax(stress))
+    peak = float(stress[i_peak])
+    tail = strain >= strain[-1] - STEADY_FRACTION * (strain[-1] - strain[0])
+    steady = float(np.mean(stress[tail]))
+    drops = stress_drops(strain, stress, drop_threshold * max(abs(peak), 1e-300))
+    events = drops[1:]
+    sizes = [d.size for d in events]
+    peaks = [d.strain_peak for d in events]
+    recurrence = float(np.mean(np.diff(peaks))) if len(peaks) >= 2 else float("nan")
+    return RunDiagnostics(
+        peak_stress=peak,
+        strain_at_peak=float(strain[i_peak]),
+        steady_stress=steady,
+        n_drops=len(drops),
+        stick_slip_events=len(events),
+        event_sizes=sizes,
+        mean_event_size=float(np.mean(sizes)) if sizes else 0.0,
+        recurrence_strain=recurrence,
+        final_localization_fraction=float(localization[-1]),
+        final_band_width=float(width[-1]),
+    )
