@@ -24,7 +24,7 @@ from scipy.sparse import csc_matrix
 
 from . import diagnostics
 from .grid import Grid, diffusion, face_diffusivity, initial_chi
-from .registry import ParameterError, REGISTRY, resolve
+from .registry import REGISTRY, ParameterError, resolve
 from .rheology import Constants, local_rates
 
 #: Complex-step size for the Jacobian (exact to rounding for analytic functions).
@@ -59,7 +59,7 @@ class LayerState:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, object]) -> "LayerState":
+    def from_dict(cls, d: Mapping[str, object]) -> LayerState:
         """Inverse of :meth:`to_dict`."""
         ns = d.get("next_step")
         return cls(
@@ -147,9 +147,14 @@ class GougeLayer:
         return dchi, dmu, mean_pl, lr.gdot_pl
 
     def rhs(self, y: np.ndarray, gdot: float, rho: float) -> np.ndarray:
-        """Time derivative of the state vector for inputs held at (gdot, rho)."""
+        """Time derivative of the state vector for inputs held at (gdot, rho).
+
+        Newton trial states may leave the physical domain (chi <= 0); the
+        resulting overflow is expected there and rejected by the solver.
+        """
         n = self.n
-        dchi, dmu, mean_pl, _ = self._rates(y[:n], y[n], gdot, rho)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            dchi, dmu, mean_pl, _ = self._rates(y[:n], y[n], gdot, rho)
         out = np.empty(n + 3)
         out[:n] = dchi
         out[n] = dmu
@@ -176,9 +181,14 @@ class GougeLayer:
     def jacobian(self, y: np.ndarray, gdot: float, rho: float) -> csc_matrix:
         """Exact sparse Jacobian of :meth:`rhs` (complex step, see module doc)."""
         n = self.n
-        h = COMPLEX_STEP
         chi = y[:n].astype(complex)
         mu = y[n]
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return self._jacobian(chi, mu, y, gdot, rho)
+
+    def _jacobian(self, chi: np.ndarray, mu: float, y: np.ndarray, gdot: float, rho: float) -> csc_matrix:
+        n = self.n
+        h = COMPLEX_STEP
         rows, cols, vals = [], [], []
         dg_dchi = np.zeros(n)
         for c in range(3):
@@ -238,12 +248,15 @@ class GougeLayer:
         inputs: Inputs,
         first_step: float | None,
         t_eval: np.ndarray | None = None,
+        on_step: Callable[[float], None] | None = None,
     ) -> tuple[np.ndarray, float | None, np.ndarray | None]:
         """Integrate from ``t0`` to ``t1`` with inputs ``inputs(t) -> (gdot, rho)``.
 
         Returns the final state, the next step size the solver would take, and
-        the states at ``t_eval`` (by the solver's dense output).  Raises
-        :class:`SolverError` if the integrator fails.
+        the states at ``t_eval`` (by the solver's dense output).  ``on_step``
+        is called with the time after each accepted step (an exception it raises
+        stops the integration).  Raises :class:`SolverError` if the integrator
+        fails.
         """
 
         def fun(t: float, y: np.ndarray) -> np.ndarray:
@@ -265,6 +278,8 @@ class GougeLayer:
                 self._count(solver)
                 raise SolverError(f"integrator failed at t = {solver.t:.6g} s: {msg}")
             self.counters.nsteps += 1
+            if on_step is not None:
+                on_step(solver.t)
             if t_eval is not None and samples is not None:
                 if k < len(t_eval) and t_eval[k] <= solver.t:
                     dense = solver.dense_output()

@@ -6,16 +6,19 @@ range and a one-line description.  The CLI, the FMU, the service and the
 generated documentation all read this module; no other module restates a
 default.
 
-Presets are named sets of overrides applied on top of the defaults.  ``table1``
-is Table I exactly as printed (the defaults themselves); ``calibrated`` is the
-set found by the reports issue (see ``docs/model.md``).
+Presets are named sets of overrides applied on top of the defaults, kept as
+data files ``presets/NAME.json`` that this module reads and validates.
+``table1`` is Table I exactly as printed (the defaults themselves);
+``calibrated`` is the set found by the calibration (see ``docs/model.md``).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 from typing import Literal
 
@@ -71,7 +74,7 @@ class Parameter:
         if self.kind == "integer":
             if x != round(x):
                 raise ParameterError(f"parameter '{self.name}': {value!r} is not an integer")
-            x = int(round(x))
+            x = round(x)
         if self.minimum is not None and (
             x < self.minimum or (x == self.minimum and not self.min_inclusive)
         ):
@@ -187,19 +190,41 @@ DEFAULTS: Mapping[str, float | int | str] = MappingProxyType(
     {p.name: p.default for p in _PARAMETERS}
 )
 
+PRESET_DIR = Path(__file__).with_name("presets")
+
+
+_PresetTables = tuple[dict[str, Mapping[str, float | int | str]], dict[str, str], dict[str, dict[str, str]]]
+
+
+def _load_presets() -> _PresetTables:
+    """Read the preset files: ``presets/NAME.json`` with a description, the
+    overriding values and a reason for each value that departs from Table I."""
+    values: dict[str, Mapping[str, float | int | str]] = {}
+    descriptions: dict[str, str] = {}
+    reasons: dict[str, dict[str, str]] = {}
+    for path in sorted(PRESET_DIR.glob("*.json")):
+        data = json.loads(path.read_text())
+        name = path.stem
+        checked = {}
+        for key, value in data.get("values", {}).items():
+            if key not in _BY_NAME:
+                raise ParameterError(f"preset '{name}' sets unknown parameter '{key}'")
+            checked[key] = _BY_NAME[key].validate(value)
+        values[name] = MappingProxyType(checked)
+        descriptions[name] = str(data.get("description", ""))
+        reasons[name] = dict(data.get("reasons", {}))
+    return values, descriptions, reasons
+
+
+_BY_NAME = {p.name: p for p in _PARAMETERS}
+_preset_values, _preset_descriptions, _preset_reasons = _load_presets()
+
 #: Named presets: overrides on top of the registry defaults.  ``table1`` is the
 #: paper's Table I as printed, which is what the defaults are.
-PRESETS: Mapping[str, Mapping[str, float | int | str]] = MappingProxyType(
-    {
-        "table1": MappingProxyType({}),
-    }
-)
-
-PRESET_DESCRIPTIONS: Mapping[str, str] = MappingProxyType(
-    {
-        "table1": "Table I of the paper exactly as printed",
-    }
-)
+PRESETS: Mapping[str, Mapping[str, float | int | str]] = MappingProxyType(_preset_values)
+PRESET_DESCRIPTIONS: Mapping[str, str] = MappingProxyType(_preset_descriptions)
+#: Why each preset value departs from Table I.
+PRESET_REASONS: Mapping[str, Mapping[str, str]] = MappingProxyType(_preset_reasons)
 
 DEFAULT_PRESET = "table1"
 

@@ -8,8 +8,9 @@ says otherwise.  Equation labels are those of the paper's LaTeX source.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -133,7 +134,7 @@ class Constants:
     q_source: str
 
     @classmethod
-    def from_params(cls, params: Mapping[str, object]) -> "Constants":
+    def from_params(cls, params: Mapping[str, object]) -> Constants:
         """Pick the constants out of a resolved parameter set."""
         kwargs = {}
         for f in fields(cls):

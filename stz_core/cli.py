@@ -1,0 +1,66 @@
+"""The ``stz`` command line.
+
+Core commands live here; the FMU, service and report packages add their own
+subcommands through an ``add_commands(subparsers)`` function in their ``cli``
+module.  Every error is one line on stderr naming the problem, with a non-zero
+exit and no partial output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from .registry import ParameterError
+
+#: Packages that contribute subcommands (each has ``<pkg>.cli.add_commands``).
+PLUGINS = ("fmu", "service", "reports")
+
+
+class CLIError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _add_core_commands(sub: argparse._SubParsersAction) -> None:
+    from . import commands
+
+    commands.add_commands(sub)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser, with plugin subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="stz",
+        description="Kothari-Elbanna STZ model of a sheared granular gouge layer",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_core_commands(sub)
+    for name in PLUGINS:
+        try:
+            module = importlib.import_module(f"{name}.cli")
+        except ModuleNotFoundError as exc:
+            if exc.name in (name, f"{name}.cli"):
+                continue
+            raise
+        module.add_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``stz`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (CLIError, ParameterError) as exc:
+        print(f"stz: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("stz: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,192 @@
+"""The core subcommands of ``stz``: scenarios, params, run, steady, sweep."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .registry import PRESET_DESCRIPTIONS, PRESETS, REGISTRY, ParameterError, parse_assignments
+
+
+def _common(p: argparse.ArgumentParser, out_required: bool = True) -> None:
+    p.add_argument("--preset", default=None, help=f"parameter preset ({', '.join(PRESETS)})")
+    p.add_argument(
+        "--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+        help="override one parameter (repeatable); 'stz params' lists them",
+    )
+    p.add_argument("--out", required=out_required, type=Path, metavar="DIR", help="output folder")
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register the core subcommands."""
+    p = sub.add_parser("scenarios", help="list the paper's registered runs")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("params", help="list the parameter registry and presets")
+    p.add_argument("--markdown", action="store_true", help="print the registry as a Markdown table")
+    p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("run", help="run one scenario and write its results")
+    p.add_argument("name", help="scenario name ('stz scenarios' lists them)")
+    _common(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("steady", help="homogeneous steady states against strain rate (Fig. 2)")
+    _common(p)
+    p.add_argument(
+        "--rates", default=None, metavar="LIST|START:STOP:COUNT",
+        help="comma-separated rates, or a log-spaced range START:STOP:COUNT (1/s)",
+    )
+    p.set_defaults(func=cmd_steady)
+
+    p = sub.add_parser("sweep", help="run a scenario over the product of parameter grids")
+    p.add_argument("name", help="scenario name")
+    p.add_argument(
+        "--grid", action="append", required=True, metavar="NAME=V1,V2,...",
+        help="values of one parameter (repeatable; the product is run)",
+    )
+    _common(p)
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """Print one line per registered scenario."""
+    from .scenarios import SCENARIOS
+
+    width = max(len(n) for n in SCENARIOS)
+    for name, sc in SCENARIOS.items():
+        print(f"{name:<{width}}  {sc.description}")
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    """Print the registry."""
+    from .registry import markdown_table
+
+    if args.markdown:
+        print(markdown_table())
+        return 0
+    for p in REGISTRY.values():
+        default = p.default if isinstance(p.default, str) else f"{p.default:g}"
+        print(f"{p.name:<16} {default:>10} {p.unit:<7} {p.range_text():<24} {p.description}")
+    print()
+    for name, desc in PRESET_DESCRIPTIONS.items():
+        print(f"preset {name}: {desc}")
+    return 0
+
+
+def _progress_bar(quiet: bool, desc: str):
+    if quiet:
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc=desc, file=sys.stderr, unit="‰", leave=False,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+
+    def update(frac: float) -> None:
+        bar.update(max(0, int(frac * 1000) - bar.n))
+
+    return update, bar.close
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run one scenario and write its results folder."""
+    from .io import write_run
+    from .run import run
+    from .scenarios import get
+
+    sc = get(args.name)
+    params = sc.params(args.preset, parse_assignments(args.sets))
+    loading = sc.loading(params)
+    update, close = _progress_bar(args.quiet, args.name)
+    try:
+        result = run(params, loading, progress=update)
+    finally:
+        close()
+    write_run(result, args.out, scenario=args.name, preset=args.preset)
+    d = result.diagnostics
+    print(
+        f"{args.name}: peak {d.peak_stress / 1e6:.4g} MPa, steady {d.steady_stress / 1e6:.4g} MPa, "
+        f"{d.stick_slip_events} stick-slip events, localization {d.final_localization_fraction:.3f}, "
+        f"{result.wall_time:.2f} s -> {args.out}"
+    )
+    return 0
+
+
+def parse_rates(text: str | None) -> np.ndarray:
+    """``a,b,c`` or log-spaced ``START:STOP:COUNT``; default 1e-2 to 1e5 /s."""
+    from .steady import default_rates
+
+    if text is None:
+        return default_rates()
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            start, stop, count = float(a), float(b), int(n)
+            if not (start > 0 and stop > 0 and count >= 1):
+                raise ValueError
+            rates = np.geomspace(start, stop, count)
+        else:
+            rates = np.array([float(v) for v in text.split(",") if v.strip()])
+    except ValueError:
+        raise ParameterError(
+            f"--rates {text!r}: expected positive numbers 'a,b,c' or 'START:STOP:COUNT'"
+        ) from None
+    if rates.size == 0 or not np.all(np.isfinite(rates)) or np.any(rates <= 0):
+        raise ParameterError(f"--rates {text!r}: rates must be positive finite numbers")
+    for r in rates:
+        REGISTRY["strain_rate"].validate(float(r))
+    return rates
+
+
+def cmd_steady(args: argparse.Namespace) -> int:
+    """Steady states of the four cases; writes steady.csv and steady.png."""
+    from .io import atomic_directory, write_csv
+    from .plotting import steady_figure
+    from .steady import as_rows, steady_curves, steady_params
+
+    params = steady_params(args.preset, parse_assignments(args.sets))
+    rates = parse_rates(args.rates)
+    states = steady_curves(params, rates)
+    rows = as_rows(states)
+    with atomic_directory(args.out) as tmp:
+        write_csv(
+            tmp / "steady.csv", ["case", "strain_rate", "chi", "mu"],
+            [[r["case"], r["strain_rate"], r["chi"], r["mu"]] for r in rows],
+        )
+        steady_figure(tmp / "steady.png", rows, f"p = {float(params['pressure']) / 1e6:g} MPa")
+    print(f"{len(rows)} steady states at {rates.size} rates -> {args.out}")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run the grid product of a scenario."""
+    from .sweep import parse_grid, sweep
+
+    grids: dict[str, list] = {}
+    for g in args.grid:
+        name, values = parse_grid(g)
+        if name in grids:
+            raise ParameterError(f"grid '{name}' given twice")
+        grids[name] = values
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers must be at least 1")
+    total = int(np.prod([len(v) for v in grids.values()]))
+
+    def done(k: int, n: int) -> None:
+        if not args.quiet:
+            print(f"  {k}/{n} points done", file=sys.stderr)
+
+    sweep(
+        args.name, grids, args.out, preset=args.preset, overrides=parse_assignments(args.sets),
+        scheduler=args.scheduler, workers=args.workers, on_done=done,
+    )
+    print(f"{total} points -> {args.out}")
+    return 0

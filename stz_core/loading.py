@@ -1,0 +1,144 @@
+"""Loading histories: the imposed strain rate and vibration intensity over time.
+
+A history is two piecewise-linear schedules of time (s): strain rate (1/s) and
+rho (1).  Vibration episodes, given by start strain, end strain, intensity and
+ramp strain (the paper's intermittent vibrations), are turned into the rho
+schedule through the imposed strain-time relation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .registry import REGISTRY, ParameterError
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A piecewise-linear function of time, constant beyond its end knots."""
+
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, dtype=float)
+        v = np.asarray(self.values, dtype=float)
+        if t.size == 0 or t.size != v.size:
+            raise ParameterError("a schedule needs equally many (>= 1) times and values")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+            raise ParameterError("a schedule's times and values must be finite")
+        if np.any(np.diff(t) < 0):
+            raise ParameterError("a schedule's times must not decrease")
+
+    @classmethod
+    def constant(cls, value: float) -> Schedule:
+        """A schedule that is ``value`` at all times."""
+        return cls((0.0,), (float(value),))
+
+    def __call__(self, t: float) -> float:
+        return float(np.interp(t, self.times, self.values))
+
+    def breakpoints(self) -> tuple[float, ...]:
+        """Times where the slope may change."""
+        return tuple(self.times)
+
+
+@dataclass(frozen=True)
+class VibrationEpisode:
+    """Vibration switched on at ``start_strain``, ramped linearly to
+    ``intensity`` over ``ramp_strain``, held, and ramped off by ``end_strain``."""
+
+    start_strain: float
+    end_strain: float
+    intensity: float
+    ramp_strain: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.start_strain < self.end_strain):
+            raise ParameterError(
+                f"vibration episode: need 0 <= start_strain < end_strain, got "
+                f"{self.start_strain} and {self.end_strain}"
+            )
+        if not (0.0 <= self.ramp_strain <= 0.5 * (self.end_strain - self.start_strain)):
+            raise ParameterError("vibration episode: ramp_strain must fit twice in the episode")
+        REGISTRY["rho"].validate(self.intensity)
+
+
+@dataclass(frozen=True)
+class LoadingHistory:
+    """Imposed strain rate and rho as functions of time."""
+
+    strain_rate: Schedule
+    rho: Schedule
+
+    @classmethod
+    def constant(cls, strain_rate: float, rho: float) -> LoadingHistory:
+        """Constant rate and constant vibration intensity."""
+        REGISTRY["strain_rate"].validate(strain_rate)
+        REGISTRY["rho"].validate(rho)
+        return cls(Schedule.constant(strain_rate), Schedule.constant(rho))
+
+    @classmethod
+    def with_episodes(
+        cls, strain_rate: Schedule, base_rho: float, episodes: Sequence[VibrationEpisode]
+    ) -> LoadingHistory:
+        """A rho schedule of background ``base_rho`` plus trapezoidal episodes in strain."""
+        knots_t: list[float] = [0.0]
+        knots_v: list[float] = [base_rho]
+        for ep in sorted(episodes, key=lambda e: e.start_strain):
+            for strain, value in (
+                (ep.start_strain, base_rho),
+                (ep.start_strain + ep.ramp_strain, ep.intensity),
+                (ep.end_strain - ep.ramp_strain, ep.intensity),
+                (ep.end_strain, base_rho),
+            ):
+                t = time_at_strain(strain_rate, strain)
+                if t < knots_t[-1]:
+                    raise ParameterError("vibration episodes must not overlap")
+                knots_t.append(t)
+                knots_v.append(value)
+        return cls(strain_rate, Schedule(tuple(knots_t), tuple(knots_v)))
+
+    def breakpoints(self) -> tuple[float, ...]:
+        """All times where an input's slope may change, sorted."""
+        return tuple(sorted(set(self.strain_rate.breakpoints()) | set(self.rho.breakpoints())))
+
+    def inputs(self, t: float) -> tuple[float, float]:
+        """(strain rate, rho) at time t."""
+        return self.strain_rate(t), self.rho(t)
+
+
+def strain_at_time(rate: Schedule, t: float) -> float:
+    """Imposed strain at time t: the exact integral of the piecewise-linear rate."""
+    knots = np.array([x for x in rate.times if x < t] + [t], dtype=float)
+    if knots[0] > 0.0:
+        knots = np.concatenate([[0.0], knots])
+    vals = np.interp(knots, rate.times, rate.values)
+    return float(np.sum(0.5 * (vals[1:] + vals[:-1]) * np.diff(knots)))
+
+
+def time_at_strain(rate: Schedule, strain: float) -> float:
+    """Inverse of :func:`strain_at_time` (the rate must be positive where needed)."""
+    if strain <= 0.0:
+        return 0.0
+    if len(rate.times) == 1 or all(v == rate.values[0] for v in rate.values):
+        if rate.values[0] <= 0.0:
+            raise ParameterError(f"a zero strain rate never reaches strain {strain}")
+        return strain / rate.values[0]
+    lo, hi = 0.0, 1.0
+    while strain_at_time(rate, hi) < strain:
+        hi *= 2.0
+        if hi > 1e12:
+            raise ParameterError(f"the strain-rate schedule never reaches strain {strain}")
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if strain_at_time(rate, mid) < strain:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-15 * max(hi, 1e-300):
+            break
+    return hi

@@ -1,0 +1,152 @@
+"""Parameter sweeps: the product of grids, run in parallel on a local process
+pool or on a Dask distributed cluster, one result folder per point plus an
+index CSV."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from .io import atomic_directory, write_csv, write_run
+from .registry import ParameterError, parameter
+from .run import RunResult, run
+from .scenarios import get as get_scenario
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One point of a sweep: its index and the overrides it sets."""
+
+    index: int
+    overrides: dict[str, float | int | str]
+
+    @property
+    def folder(self) -> str:
+        """Folder name of this point's results."""
+        return f"point-{self.index:04d}"
+
+
+def parse_grid(text: str) -> tuple[str, list[float | int | str]]:
+    """Parse ``name=v1,v2,...`` into a validated list of values."""
+    if "=" not in text:
+        raise ParameterError(f"grid '{text}' is not of the form name=v1,v2,...")
+    name, values = text.split("=", 1)
+    name = name.strip()
+    p = parameter(name)
+    items = [v for v in values.split(",") if v.strip()]
+    if not items:
+        raise ParameterError(f"grid '{name}' has no values")
+    return name, [p.parse(v) for v in items]
+
+
+def expand(grids: Mapping[str, Sequence[float | int | str]]) -> list[SweepPoint]:
+    """The Cartesian product of the grids, in a stable order."""
+    names = list(grids)
+    combos = itertools.product(*(grids[n] for n in names))
+    return [SweepPoint(i, dict(zip(names, c, strict=True))) for i, c in enumerate(combos)]
+
+
+def compute_point(scenario: str, preset: str | None, overrides: Mapping[str, object]) -> RunResult:
+    """Run one point.  Pure computation, no I/O: the result travels back to the
+    caller, so workers need not share a filesystem with it."""
+    sc = get_scenario(scenario)
+    params = sc.params(preset, overrides)
+    return run(params, sc.loading(params))
+
+
+def index_row(result: RunResult) -> dict[str, object]:
+    """The index-CSV entries of one point."""
+    d = result.diagnostics
+    return {
+        "peak_stress": d.peak_stress,
+        "steady_stress": d.steady_stress,
+        "stick_slip_events": d.stick_slip_events,
+        "final_localization_fraction": d.final_localization_fraction,
+        "run_time_s": result.wall_time,
+    }
+
+
+INDEX_RESULT_COLUMNS = (
+    "peak_stress", "steady_stress", "stick_slip_events", "final_localization_fraction", "run_time_s",
+)
+
+
+def sweep(
+    scenario: str,
+    grids: Mapping[str, Sequence[float | int | str]],
+    out_dir: Path,
+    *,
+    preset: str | None = None,
+    overrides: Mapping[str, object] | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    on_done: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Run every point of the grid product and write ``out_dir`` (atomically):
+    ``point-NNNN/`` folders and ``index.csv``.  Every point's parameters are
+    validated before any work starts."""
+    sc = get_scenario(scenario)
+    points = expand(grids)
+    base = dict(overrides or {})
+    for pt in points:
+        sc.params(preset, {**base, **pt.overrides})
+    names = list(grids)
+    with atomic_directory(Path(out_dir)) as tmp:
+        args = [(scenario, preset, {**base, **pt.overrides}) for pt in points]
+        rows: dict[int, dict[str, object]] = {}
+
+        def store(i: int, result: RunResult) -> None:
+            write_run(result, tmp / points[i].folder, scenario=scenario, preset=preset)
+            rows[i] = index_row(result)
+
+        if scheduler:
+            _run_dask(scheduler, args, store, on_done)
+        else:
+            _run_local(args, workers, store, on_done)
+        table = [
+            [pt.index, pt.folder, *[pt.overrides[n] for n in names],
+             *[rows[pt.index][c] for c in INDEX_RESULT_COLUMNS]]
+            for pt in points
+        ]
+        write_csv(tmp / "index.csv", ["index", "folder", *names, *INDEX_RESULT_COLUMNS], table)
+    return Path(out_dir)
+
+
+Store = Callable[[int, RunResult], None]
+Done = Callable[[int, int], None] | None
+
+
+def _run_local(args: list, workers: int | None, store: Store, on_done: Done) -> None:
+    n = workers or os.cpu_count() or 1
+    with ProcessPoolExecutor(max_workers=max(1, min(n, len(args)))) as pool:
+        futures = {pool.submit(compute_point, *a): i for i, a in enumerate(args)}
+        for k, fut in enumerate(as_completed(futures), 1):
+            store(futures[fut], fut.result())
+            if on_done:
+                on_done(k, len(args))
+
+
+def _run_dask(address: str, args: list, store: Store, on_done: Done) -> None:
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError as exc:
+        raise ParameterError(
+            "a Dask scheduler was given but dask[distributed] is not installed "
+            "(pip install 'stz-gouge[dask]')"
+        ) from exc
+    try:
+        client = Client(address, timeout=10)
+    except OSError as exc:
+        raise ParameterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    with client:
+        futures = [client.submit(compute_point, *a, pure=False) for a in args]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for k, fut in enumerate(dask_completed(futures), 1):
+            store(index[fut.key], fut.result())
+            if on_done:
+                on_done(k, len(args))
