@@ -1,0 +1,117 @@
+"""The FMI ``documentation/index.html`` of each FMU, generated from its variables.
+
+The variable tables are built from the slave's own registered variables and
+the units and ranges the build adds, so the page cannot drift from the
+modelDescription.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from .model_description import VariableInfo
+
+HOST_REQUIREMENTS = """
+<h2>Host requirements</h2>
+<p>The FMU is built with pythonfmu 0.7.  Its binary (<code>binaries/linux64</code>,
+<code>binaries/win64</code>) does not contain Python: it calls the Python C API of the process that
+loads it and runs the model code in that interpreter.  The host therefore needs</p>
+<ul>
+<li>a CPython (3.11 or newer) in the process: a Python host such as fmpy, libcosimpy or the
+<code>stz cosim</code> command has one by construction;</li>
+<li>numpy and scipy importable from that Python (the model code itself, a private copy of the
+<code>stz_core</code> package under a build-specific name, is inside <code>resources/</code>).</li>
+</ul>
+<p>A non-Python master (a C, C++ or Java co-simulation tool) must make the Python C API available
+before it loads the FMU, on Linux by preloading the Python shared library
+(<code>LD_PRELOAD=libpython3.11.so.1.0</code>) with <code>PYTHONHOME</code>/<code>PYTHONPATH</code>
+pointing at a Python that has numpy and scipy.  <code>needsExecutionTool</code> is true for this
+reason.</p>
+<p>Every module inside the FMU has a name that contains a hash of its sources, so two different
+builds, or a process that imports another <code>stz_core</code>, do not share code with it.</p>
+"""
+
+STATUS_NOTES = """
+<h2>Status codes</h2>
+<ul>
+<li><code>fmi2DoStep</code> returns <code>fmi2Discard</code>, leaves the state unchanged and logs the
+reason when an input is bad (NaN, infinite or out of range), when <code>currentCommunicationPoint</code>
+is not the FMU's own time, or when the implicit solver fails.  (pythonfmu 0.7 can report only
+OK or Discard from a step without destroying the instance.)</li>
+<li>Parameters outside their ranges are refused at <code>fmi2ExitInitializationMode</code> with a message
+naming the parameter.</li>
+<li><code>canGetAndSetFMUstate</code> and <code>canSerializeFMUstate</code> are true: the state holds every
+value needed to continue identically.</li>
+</ul>
+"""
+
+_STYLE = (
+    "body{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}"
+    "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:2px 6px;text-align:left}"
+    "code{background:#f3f3f3}"
+)
+
+
+def variable_rows(variables: Sequence[Any], info: Mapping[str, VariableInfo]) -> list[list[str]]:
+    """One row per variable: name, causality, type, unit, start, range, description."""
+    rows = []
+    for v in variables:
+        vi = info.get(v.name, VariableInfo())
+        lo = "" if vi.minimum is None else f"{vi.minimum:g}"
+        hi = "" if vi.maximum is None else f"{vi.maximum:g}"
+        rng = f"[{lo}, {hi}]" if (lo or hi) else ""
+        start = getattr(v, "start", None)
+        start_text = "" if start is None else (f"{start:g}" if isinstance(start, float) else str(start))
+        rows.append([
+            v.name, v.causality.name if v.causality else "", type(v).__name__, vi.unit,
+            start_text, rng, v.description or "",
+        ])
+    return rows
+
+
+def page(title: str, summary_html: str, variables: Sequence[Any], info: Mapping[str, VariableInfo]) -> str:
+    """The whole index.html."""
+    head = ["name", "causality", "type", "unit", "start", "range", "description"]
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>\n"
+        for row in variable_rows(variables, info)
+    )
+    table = (
+        "<table><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr>\n" + body + "</table>"
+    )
+    return (
+        f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
+        f"</title><style>{_STYLE}</style></head><body>\n<h1>{html.escape(title)}</h1>\n{summary_html}\n"
+        f"<h2>Variables</h2>\n{table}\n{STATUS_NOTES}\n{HOST_REQUIREMENTS}\n</body></html>\n"
+    )
+
+
+GOUGE_SUMMARY = """
+<p>A sheared layer of granular fault gouge after Kothari and Elbanna's shear-transformation-zone
+(STZ) model.  The layer of thickness <code>thickness</code> is resolved by <code>n_cells</code> finite
+volumes across its width; each cell carries the compactivity chi, the layer carries a uniform stress.
+The shear stress follows the elastic law ds/dt = G (strain_rate - mean plastic rate); the plastic
+rate follows the STZ flow rule, which depends on the stress, on chi and on the vibration intensity
+<code>rho</code>; chi evolves by plastic work, frictional and vibrational relaxation and diffusion,
+which lets the flow localize into a shear band.</p>
+<p>Each communication step is one implicit (BDF) integration of the layer over the step with the
+inputs <code>strain_rate</code> and <code>rho</code> held, to the tolerances <code>rtol</code> and
+<code>atol</code>.  Steps of any size, down to 1e-15 s, are accepted.  The parameters are the project's
+parameter registry (same names, units, defaults and ranges); <code>preset</code> selects a named set
+of values, and parameters set to values other than their defaults override it.</p>
+"""
+
+LOADER_SUMMARY = """
+<p>A spring-block loading machine for <code>StzGouge.fmu</code>: a load point moving at
+<code>load_velocity</code> pulls a block of mass <code>block_mass</code> (per unit area) through a
+spring of stiffness <code>stiffness</code> (per unit area); the block slides on the gouge, which resists
+with <code>shear_stress</code>.  The block's motion over a step, with the inputs held, is computed in
+closed form (a harmonic oscillator about the moving equilibrium).  The output <code>strain_rate</code>
+is the block's mean velocity over the last step divided by <code>thickness</code>, so a gouge that holds
+it over the same step shears by exactly the block displacement / thickness.  The block starts at the
+load point's velocity with the spring unstretched.  Connect <code>strain_rate</code> to the gouge's
+input and the gouge's <code>shear_stress</code> to this FMU's input; with the block's inertia there is
+no algebraic loop.</p>
+"""

@@ -1,0 +1,75 @@
+"""Parameters of the spring-block loader, with the core's :class:`Parameter` class.
+
+``thickness`` is the gouge layer's own registry entry (same name, unit,
+default and range), so the loader and the gouge agree on h by construction.
+The default load velocity is h x the registry's default strain rate, so the
+default loader drives the layer at its default rate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from types import MappingProxyType
+from typing import Any
+
+from . import _core
+
+registry = _core.registry
+Parameter = registry.Parameter
+ParameterError = registry.ParameterError
+
+_GOUGE = registry.REGISTRY
+
+_PARAMETERS: tuple[Any, ...] = (
+    Parameter(
+        "load_velocity", "V", "m/s",
+        float(_GOUGE["thickness"].default) * float(_GOUGE["strain_rate"].default),
+        "velocity of the load point (an input, so it can change during a run)", "loading",
+        minimum=0.0, maximum=1e4,
+    ),
+    Parameter(
+        "block_mass", "M", "kg/m^2", 1e3,
+        "mass of the slider block per unit area of the layer", "model",
+        minimum=0.0, maximum=1e12, min_inclusive=False,
+    ),
+    Parameter(
+        "stiffness", "k", "Pa/m", 1e12,
+        "stiffness of the loading spring per unit area (G/thickness of the default layer is 5.45e9)",
+        "model", minimum=0.0, maximum=1e18, min_inclusive=False,
+    ),
+    _GOUGE["thickness"],
+)
+
+LOADER_REGISTRY: Mapping[str, Any] = MappingProxyType({p.name: p for p in _PARAMETERS})
+"""The loader's parameters, by name."""
+
+LOADER_DEFAULTS: Mapping[str, Any] = MappingProxyType({p.name: p.default for p in _PARAMETERS})
+
+
+def loader_parameter(name: str) -> Any:
+    """Look a loader parameter up by name, with a message listing the known names."""
+    try:
+        return LOADER_REGISTRY[name]
+    except KeyError:
+        raise ParameterError(
+            f"unknown loader parameter '{name}' (known: {', '.join(LOADER_REGISTRY)})"
+        ) from None
+
+
+def resolve_loader(overrides: Mapping[str, object] | None = None) -> dict[str, float]:
+    """The full, validated loader parameter set: defaults, then ``overrides``."""
+    values = {k: float(v) for k, v in LOADER_DEFAULTS.items()}
+    for key, value in (overrides or {}).items():
+        values[key] = float(loader_parameter(key).validate(value))
+    return values
+
+
+def parse_loader_assignments(items: Iterable[str]) -> dict[str, float]:
+    """Parse ``name=value`` strings (the CLI's ``--loader``) into validated values."""
+    out: dict[str, float] = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"'{item}' is not of the form name=value")
+        key, text = item.split("=", 1)
+        out[key.strip()] = float(loader_parameter(key.strip()).parse(text))
+    return out

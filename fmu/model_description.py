@@ -1,0 +1,96 @@
+"""Post-processing of the modelDescription.xml that pythonfmu writes.
+
+pythonfmu has no unit support and writes no ranges, so the build adds a
+``UnitDefinitions`` element (SI base-unit exponents), a ``unit`` attribute on
+every Real variable that has one, and ``min``/``max`` from the registry ranges.
+It also checks that every variable carries a description.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+#: SI base-unit exponents of every unit the FMUs use ("1" is dimensionless).
+BASE_UNITS: Mapping[str, Mapping[str, int]] = {
+    "1": {},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "Pa/m": {"kg": 1, "m": -2, "s": -2},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "kg/m^2": {"kg": 1, "m": -2},
+    "kg/m^3": {"kg": 1, "m": -3},
+}
+
+#: Children of fmiModelDescription in the order the FMI 2.0 schema requires.
+_ORDER = (
+    "ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
+    "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure",
+)
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """What the build adds to one variable: its unit ("" for none) and range."""
+
+    unit: str = ""
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+class ModelDescriptionError(ValueError):
+    """The generated model description lacks something the build requires."""
+
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def annotate(xml_text: bytes, info: Mapping[str, VariableInfo]) -> bytes:
+    """Return ``xml_text`` with units, unit definitions and ranges added.
+
+    ``info`` must name every variable; a unit not in :data:`BASE_UNITS` or a
+    variable without a description raises :class:`ModelDescriptionError`.
+    """
+    root = ET.fromstring(xml_text)
+    used: set[str] = set()
+    variables = root.find("ModelVariables")
+    if variables is None:
+        raise ModelDescriptionError("modelDescription has no ModelVariables")
+    for sv in variables.findall("ScalarVariable"):
+        name = sv.get("name", "")
+        if not sv.get("description"):
+            raise ModelDescriptionError(f"variable '{name}' has no description")
+        if name not in info:
+            raise ModelDescriptionError(f"no unit or range given for variable '{name}'")
+        vi = info[name]
+        typed = sv.find("Real")
+        if typed is None:
+            typed = sv.find("Integer")
+        if typed is None:
+            continue
+        if typed.tag == "Real" and vi.unit:
+            if vi.unit not in BASE_UNITS:
+                raise ModelDescriptionError(f"variable '{name}': unit '{vi.unit}' has no definition")
+            typed.set("unit", vi.unit)
+            used.add(vi.unit)
+        if vi.minimum is not None:
+            typed.set("min", _number(vi.minimum) if typed.tag == "Real" else str(int(vi.minimum)))
+        if vi.maximum is not None:
+            typed.set("max", _number(vi.maximum) if typed.tag == "Real" else str(int(vi.maximum)))
+    units = ET.Element("UnitDefinitions")
+    for unit in sorted(used):
+        u = ET.SubElement(units, "Unit", {"name": unit})
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in BASE_UNITS[unit].items()})
+    children = [c for c in root if c.tag != "UnitDefinitions"]
+    if used:
+        children.append(units)
+    for c in list(root):
+        root.remove(c)
+    for c in sorted(children, key=lambda c: _ORDER.index(c.tag) if c.tag in _ORDER else len(_ORDER)):
+        root.append(c)
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

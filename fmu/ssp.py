@@ -1,0 +1,92 @@
+"""The SSP 1.0 system of the two FMUs: the gouge on its spring-block loader.
+
+``StzGougeSpringBlock.ssp`` holds ``SystemStructure.ssd`` and both FMUs under
+``resources/``.  The loader's ``strain_rate`` drives the gouge and the
+gouge's ``shear_stress`` resists the block.  The file is readable by
+``fmpy.ssp.simulate_ssp`` (which validates it against the SSP 1.0 schema).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path
+
+SSP_NAME = "StzGougeSpringBlock.ssp"
+
+_NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+}
+
+#: (component, FMU file, connectors as (name, kind, unit)).
+COMPONENTS: tuple[tuple[str, str, tuple[tuple[str, str, str], ...]], ...] = (
+    ("loader", "SpringBlockLoader.fmu", (
+        ("shear_stress", "input", "Pa"),
+        ("strain_rate", "output", "1/s"),
+        ("position", "output", "m"),
+        ("velocity", "output", "m/s"),
+        ("spring_stress", "output", "Pa"),
+    )),
+    ("gouge", "StzGouge.fmu", (
+        ("strain_rate", "input", "1/s"),
+        ("shear_stress", "output", "Pa"),
+        ("slip", "output", "m"),
+        ("localization_fraction", "output", "1"),
+        ("strain", "output", "1"),
+    )),
+)
+
+#: (start element, start connector, end element, end connector).
+CONNECTIONS: tuple[tuple[str, str, str, str], ...] = (
+    ("loader", "strain_rate", "gouge", "strain_rate"),
+    ("gouge", "shear_stress", "loader", "shear_stress"),
+)
+
+
+def system_structure(stop_time: float, units: dict[str, dict[str, int]]) -> bytes:
+    """The SystemStructure.ssd document."""
+    ET.register_namespace("ssd", _NS["ssd"])
+    ET.register_namespace("ssc", _NS["ssc"])
+    d, c = f"{{{_NS['ssd']}}}", f"{{{_NS['ssc']}}}"
+    root = ET.Element(f"{d}SystemStructureDescription", {"version": "1.0", "name": "StzGougeSpringBlock"})
+    system = ET.SubElement(root, f"{d}System", {
+        "name": "System",
+        "description": "STZ gouge layer sheared by a spring-block loader",
+    })
+    elements = ET.SubElement(system, f"{d}Elements")
+    used: set[str] = set()
+    for name, source, connectors in COMPONENTS:
+        comp = ET.SubElement(elements, f"{d}Component", {
+            "name": name, "source": f"resources/{source}", "type": "application/x-fmu-sharedlibrary",
+        })
+        conns = ET.SubElement(comp, f"{d}Connectors")
+        for cname, kind, unit in connectors:
+            conn = ET.SubElement(conns, f"{d}Connector", {"name": cname, "kind": kind})
+            ET.SubElement(conn, f"{c}Real", {"unit": unit})
+            used.add(unit)
+    connections = ET.SubElement(system, f"{d}Connections")
+    for se, sc, ee, ec in CONNECTIONS:
+        ET.SubElement(connections, f"{d}Connection", {
+            "startElement": se, "startConnector": sc, "endElement": ee, "endConnector": ec,
+        })
+    unit_el = ET.SubElement(root, f"{d}Units")
+    for unit in sorted(used):
+        u = ET.SubElement(unit_el, f"{c}Unit", {"name": unit})
+        ET.SubElement(u, f"{c}BaseUnit", {k: str(v) for k, v in units[unit].items()})
+    ET.SubElement(root, f"{d}DefaultExperiment", {"startTime": "0", "stopTime": f"{stop_time:.17g}"})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def write_ssp(out_dir: Path, fmus: Sequence[Path], stop_time: float,
+              units: dict[str, dict[str, int]]) -> Path:
+    """Write ``out_dir/StzGougeSpringBlock.ssp`` with the FMUs ``fmus`` inside."""
+    path = Path(out_dir) / SSP_NAME
+    by_name = {Path(f).name: Path(f) for f in fmus}
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", system_structure(stop_time, units))
+        for _name, source, _ in COMPONENTS:
+            zf.write(by_name[source], f"resources/{source}")
+    return path
