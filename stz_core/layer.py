@@ -273,7 +273,8 @@ class GougeLayer:
         samples = None if t_eval is None else np.empty((len(t_eval), y0.size))
         k = 0
         while solver.status == "running":
-            msg = solver.step()
+            with np.errstate(over="ignore", invalid="ignore"):
+                msg = solver.step()
             if solver.status == "failed":
                 self._count(solver)
                 raise SolverError(f"integrator failed at t = {solver.t:.6g} s: {msg}")

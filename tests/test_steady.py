@@ -1,0 +1,102 @@
+"""Homogeneous steady states against exact limits and against the dynamic layer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stz_core import steady
+from stz_core.rheology import Constants, local_rates
+from stz_core.run import run
+
+RATES = np.logspace(-1, 4, 11)
+
+
+@pytest.fixture(scope="module")
+def curves():
+    return steady.steady_curves(steady.steady_params(), RATES)
+
+
+def _case(curves, name):
+    return [s for s in curves if s.case == name]
+
+
+def test_frictionless_unvibrated_is_chi_hat_at_every_rate(curves):
+    rows = _case(curves, "frictionless-unvibrated")
+    assert len(rows) == RATES.size  # exactly one root per rate
+    for s in rows:
+        assert s.chi == pytest.approx(0.3, rel=1e-10)
+
+
+def test_each_state_carries_the_imposed_rate_and_has_zero_chi_rate(curves):
+    p = steady.steady_params()
+    for s in curves:
+        q = steady.case_params(p, s.case)
+        q["rho_floor"] = 0.0
+        c = Constants.from_params(q)
+        lr = local_rates(np.array([s.chi]), s.mu, float(q["rho"]), s.strain_rate, c)
+        assert lr.gdot_pl[0] == pytest.approx(s.strain_rate, rel=1e-9)
+        # chi rate small against its shear part (relative balance)
+        shear = abs(s.mu * c.tau * s.strain_rate / c.eps1)
+        assert abs(lr.chi_rate[0] * c.tau) < 1e-9 * max(shear, 1e-30) + 1e-18
+
+
+def test_frictional_unvibrated_obeys_gamma_over_gamma_plus_xi(curves):
+    # Sec. IV: with friction and no vibration chi -> chi_hat Gamma / (Gamma + xi)
+    p = steady.steady_params()
+    c = Constants.from_params({**p, "rho_floor": 0.0})
+    for s in _case(curves, "frictional-unvibrated"):
+        lr = local_rates(np.array([s.chi]), s.mu, 0.0, s.strain_rate, c)
+        expected = 0.3 * lr.Gamma[0] / (lr.Gamma[0] + lr.xi[0])
+        assert s.chi == pytest.approx(expected, rel=1e-9)
+
+
+def test_vibrated_low_rate_tends_to_chi_tilde_and_fluidizes(curves):
+    rows = _case(curves, "frictionless-vibrated")
+    low = rows[0]
+    assert low.strain_rate == pytest.approx(0.1)
+    assert low.chi == pytest.approx(0.18, rel=1e-3)
+    assert low.mu < 0.02  # the paper's fluidized regime: stress near zero
+
+
+def test_pressure_default_is_the_fig2_value():
+    assert steady.steady_params()["pressure"] == 10e6
+
+
+@pytest.mark.parametrize("case", steady.CASES)
+@pytest.mark.parametrize("rate", [10.0, 1000.0])
+def test_uniform_dynamic_run_ends_at_the_steady_state(case, rate):
+    base = steady.case_params(
+        steady.steady_params(overrides={"n_cells": 8, "init_amplitude": 0.0, "chi_init": 0.25}), case
+    )
+    (ss,) = steady.steady_states(base, rate)
+    p = {**base, "strain_rate": rate, "strain_end": 30.0, "output_interval": 0.5}
+    r = run(p)
+    assert r.chi[-1].mean() == pytest.approx(ss.chi, rel=1e-6)
+    # the dynamic solver's yield floor (rho_floor) shifts mu by ~1e-6
+    assert r["mu"][-1] == pytest.approx(ss.mu, rel=1e-5)
+    assert r["mean_plastic_strain_rate"][-1] == pytest.approx(rate, rel=1e-5)
+
+
+def test_frictional_roots_are_unique_and_genuine():
+    # Along the flow curve xi depends on the rate only and Gamma falls with chi,
+    # so chi = chi_hat Gamma/(Gamma + xi) has exactly one root even for strong friction.
+    p = steady.case_params(steady.steady_params(overrides={"xi0": 0.05}), "frictional-unvibrated")
+    c = Constants.from_params({**p, "rho_floor": 0.0})
+    for rate in np.logspace(0, 4, 21):
+        (s,) = steady.steady_states(p, float(rate))
+        lr = local_rates(np.array([s.chi]), s.mu, 0.0, s.strain_rate, c)
+        assert s.chi == pytest.approx(0.3 * lr.Gamma[0] / (lr.Gamma[0] + lr.xi[0]), rel=1e-8)
+
+
+def test_every_root_of_a_multi_root_source_is_returned(monkeypatch):
+    # The bracketing must return all sign changes: a source with three known
+    # zeros (0.1, 0.2, 0.4) in place of the physical one.
+    def fake_source(chi, rate, rho, c):
+        chi = np.asarray(chi, dtype=float) * np.ones_like(np.asarray(rate, dtype=float))
+        return (chi - 0.1) * (chi - 0.2) * (chi - 0.4), np.ones_like(chi)
+
+    monkeypatch.setattr(steady, "_source", fake_source)
+    monkeypatch.setattr(steady, "_mu_for_rate", lambda chi, rate, rho, c: np.ones_like(chi))
+    states = steady.steady_states(steady.steady_params(), 100.0)
+    assert [round(s.chi, 12) for s in states] == [0.1, 0.2, 0.4]
