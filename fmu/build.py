@@ -65,6 +65,13 @@ in this file, so the vendored slave class is imported under that name.
 
 from {package}.fmu.{module} import {cls} as Fmi2Slave
 
+# pythonfmu 0.7's binary re-executes this file in the module's namespace for
+# every new instance and then releases one reference to that namespace which it
+# does not own.  Holding one extra reference per execution balances the count,
+# so that several instances of this FMU can live in one process.
+_NAMESPACE_REFERENCES = globals().setdefault("_NAMESPACE_REFERENCES", [])
+_NAMESPACE_REFERENCES.append(globals())
+
 
 class {cls}(Fmi2Slave):
     """The vendored {cls} slave under the FMU's model name."""

@@ -140,6 +140,7 @@ class StzGouge(Fmi2Slave):
             self.log(f"initialization refused: {exc}", Fmi2Status.error)
             raise
         self._layer = layer_module.GougeLayer(params)
+        self._values = {k: params[k] for k in self._values}  # report the values in use
         self._out = self._layer.outputs()
         self._initialized = True
 

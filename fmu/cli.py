@@ -1,0 +1,89 @@
+"""The ``stz fmu build`` and ``stz cosim`` subcommands.
+
+Heavy imports (pythonfmu, fmpy, matplotlib) happen inside the handlers so
+that ``stz --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register ``fmu build`` and ``cosim``."""
+    p = sub.add_parser("fmu", help="FMI co-simulation units of the gouge layer")
+    fsub = p.add_subparsers(dest="fmu_command", required=True, metavar="FMU_COMMAND")
+    b = fsub.add_parser("build", help="build StzGouge.fmu, SpringBlockLoader.fmu and the SSP file")
+    b.add_argument("--out", type=Path, default=Path("dist"), metavar="DIR",
+                   help="output folder (default: dist)")
+    b.set_defaults(func=cmd_build)
+
+    c = sub.add_parser("cosim", help="co-simulate the gouge FMU on the spring-block loader FMU (fmpy)")
+    c.add_argument("--preset", default=None, help="gouge parameter preset")
+    c.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                   help="a gouge parameter (repeatable; 'stz params' lists them)")
+    c.add_argument("--loader", dest="loader", action="append", default=[], metavar="NAME=VALUE",
+                   help="a loader parameter: load_velocity (m/s), block_mass (kg/m^2), stiffness (Pa/m); "
+                        "thickness is the gouge's")
+    c.add_argument("--stop-time", type=float, default=None, metavar="S",
+                   help="end time, s (default: the FMU's DefaultExperiment)")
+    c.add_argument("--step", type=float, default=None, metavar="S",
+                   help="communication step, s (default: the FMU's DefaultExperiment)")
+    c.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
+                   help="folder with prebuilt FMUs (default: build them afresh in a temporary folder)")
+    c.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    c.set_defaults(func=cmd_cosim)
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    """Build the FMUs and print their paths."""
+    from .build import build
+
+    result = build(args.out)
+    for path in (result.gouge, result.loader, result.ssp):
+        print(path)
+    return 0
+
+
+def cmd_cosim(args: argparse.Namespace) -> int:
+    """Run the co-simulation and write cosim.csv, cosim.png and cosim.json."""
+    from stz_core.cli import CLIError
+    from stz_core.io import atomic_directory
+    from stz_core.registry import parse_assignments
+
+    from .cosim import CosimError, cosimulate, write_csv, write_figure
+    from .loader_params import parse_loader_assignments
+
+    gouge = dict(parse_assignments(args.sets))
+    if args.preset is not None:
+        gouge["preset"] = args.preset
+    loader = parse_loader_assignments(args.loader)
+    for name, value in (("--stop-time", args.stop_time), ("--step", args.step)):
+        if value is not None and not value > 0.0:
+            raise CLIError(f"{name} must be a positive number of seconds, got {value!r}")
+    with tempfile.TemporaryDirectory(prefix="stz_cosim_") as tmp:
+        fmu_dir = args.fmu_dir
+        if fmu_dir is None:
+            from .build import build
+
+            fmu_dir = build(Path(tmp)).gouge.parent
+        gouge_fmu, loader_fmu = fmu_dir / "StzGouge.fmu", fmu_dir / "SpringBlockLoader.fmu"
+        for f in (gouge_fmu, loader_fmu):
+            if not f.is_file():
+                raise CLIError(f"{f} not found (build it with 'stz fmu build --out {fmu_dir}')")
+        try:
+            result = cosimulate(gouge_fmu, loader_fmu, gouge, loader, args.stop_time, args.step)
+        except CosimError as exc:
+            raise CLIError(str(exc)) from None
+    with atomic_directory(args.out) as out:
+        write_csv(result, out / "cosim.csv")
+        write_figure(result, out / "cosim.png")
+        (out / "cosim.json").write_text(json.dumps(
+            {"gouge": result.gouge_values, "loader": result.loader_values,
+             "stop_time": float(result["time"][-1]), "steps": len(result["time"]) - 1},
+            indent=2) + "\n")
+    print(args.out / "cosim.csv")
+    return 0

@@ -1,0 +1,197 @@
+"""Co-simulation of StzGouge.fmu on SpringBlockLoader.fmu through fmpy's FMU2Slave API.
+
+Coupling scheme: sequential (Gauss-Seidel) with fixed communication steps.
+In each step [t, t + dt]
+
+1. the loader gets the gouge's shear stress at t and steps (its motion over
+   the step is exact for the held stress);
+2. the gouge gets the loader's strain rate for the same step, which is the
+   block's mean velocity over the step / thickness, and steps.
+
+So the gouge's imposed strain always equals the block displacement /
+thickness exactly, and the only coupling error is that the gouge stress is
+held over the loader's step, O(dt).  The loader goes first because its output
+does not depend on its current input (inertia), so there is no algebraic loop
+and no iteration is needed.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+
+from . import host
+from .loader_params import LOADER_REGISTRY, ParameterError, resolve_loader
+
+#: Columns of cosim.csv: name, unit.
+COLUMNS: tuple[tuple[str, str], ...] = (
+    ("time", "s"),
+    ("load_position", "m"),
+    ("position", "m"),
+    ("velocity", "m/s"),
+    ("spring_stress", "Pa"),
+    ("strain_rate", "1/s"),
+    ("shear_stress", "Pa"),
+    ("slip", "m"),
+    ("strain", "1"),
+    ("localization_fraction", "1"),
+    ("mu", "1"),
+)
+
+GOUGE_COLUMNS = ("shear_stress", "slip", "strain", "localization_fraction", "mu")
+LOADER_COLUMNS = ("load_position", "position", "velocity", "spring_stress", "strain_rate")
+
+
+class CosimError(RuntimeError):
+    """An FMU refused a call; the message includes what it logged."""
+
+
+@dataclass
+class CosimResult:
+    """Series of the co-simulation (one value per communication point) and the
+    parameters used."""
+
+    series: dict[str, np.ndarray]
+    gouge_values: dict[str, Any]
+    loader_values: dict[str, float]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.series[name]
+
+
+def loader_start_values(gouge_params: Mapping[str, Any], loader: Mapping[str, Any]) -> dict[str, float]:
+    """Loader values for a gouge of parameters ``gouge_params``: the loader's
+    ``thickness`` is the gouge's (giving a different one is an error)."""
+    h = float(gouge_params["thickness"])
+    if "thickness" in loader and float(loader["thickness"]) != h:
+        raise ParameterError(
+            f"loader parameter 'thickness' = {loader['thickness']!r} must equal the gouge's thickness {h!r}"
+        )
+    return resolve_loader({**loader, "thickness": h})
+
+
+def _call(slave: host.LoadedSlave, what: str, fn: Callable[[], Any]) -> None:
+    try:
+        fn()
+    except FMICallException as exc:
+        logged = "; ".join(slave.messages()[-3:]) or "no message"
+        raise CosimError(f"{slave.fmu.instanceName}: {what} failed ({exc}): {logged}") from None
+
+
+def cosimulate(
+    gouge_fmu: Path | str,
+    loader_fmu: Path | str,
+    gouge_values: Mapping[str, Any] | None = None,
+    loader_values: Mapping[str, Any] | None = None,
+    stop_time: float | None = None,
+    step_size: float | None = None,
+) -> CosimResult:
+    """Run the pair from 0 to ``stop_time`` with communication step ``step_size``.
+
+    ``gouge_values`` are StzGouge start values (registry names, ``preset``);
+    ``loader_values`` are SpringBlockLoader values.  Both default to the FMUs'
+    defaults; ``stop_time`` and ``step_size`` default to the gouge's
+    DefaultExperiment.
+    """
+    from ._core import registry
+
+    gv = dict(gouge_values or {})
+    preset = gv.pop("preset", None)
+    resolved = registry.resolve(preset=preset, overrides=gv)
+    lv = loader_start_values(resolved, loader_values or {})
+    gouge = host.load(gouge_fmu, "gouge", initialize=False)
+    try:
+        loader = host.load(loader_fmu, "loader", initialize=False)
+    except BaseException:
+        gouge.close()
+        raise
+    try:
+        de = gouge.model_description.defaultExperiment
+        t_end = float(stop_time if stop_time is not None else de.stopTime)
+        dt = float(step_size if step_size is not None else de.stepSize)
+        if not (dt > 0.0 and t_end > 0.0):
+            raise ParameterError(f"stop time {t_end!r} s and step size {dt!r} s must be positive")
+        start = {**gv, **({"preset": preset} if preset is not None else {})}
+        _call(gouge, "setting start values", lambda: gouge.set(start))
+        _call(loader, "setting start values", lambda: loader.set(lv))
+        for s in (gouge, loader):
+            _call(s, "initialization", s.fmu.enterInitializationMode)
+            _call(s, "initialization", s.fmu.exitInitializationMode)
+        n = int(np.ceil(t_end / dt * (1.0 - 1e-12)))
+        rows = np.empty((n + 1, len(COLUMNS)))
+        vr_stress = gouge.vr("shear_stress")
+        vr_rate_in = gouge.vr("strain_rate")
+        vr_stress_in = loader.vr("shear_stress")
+        vr_rate = loader.vr("strain_rate")
+        g_vrs = [gouge.vr(c) for c in GOUGE_COLUMNS]
+        l_vrs = [loader.vr(c) for c in LOADER_COLUMNS]
+        index = {name: i for i, (name, _) in enumerate(COLUMNS)}
+        g_idx = [index[c] for c in GOUGE_COLUMNS]
+        l_idx = [index[c] for c in LOADER_COLUMNS]
+
+        def record(k: int, t: float) -> None:
+            rows[k, 0] = t
+            rows[k, g_idx] = gouge.fmu.getReal(g_vrs)
+            rows[k, l_idx] = loader.fmu.getReal(l_vrs)
+
+        record(0, 0.0)
+        t = 0.0
+        for k in range(n):
+            t_next = min((k + 1) * dt, t_end)
+            h = t_next - t
+            loader.fmu.setReal([vr_stress_in], gouge.fmu.getReal([vr_stress]))
+            _call(loader, f"doStep at t = {t:.9g} s", lambda t=t, h=h: loader.fmu.doStep(t, h))
+            gouge.fmu.setReal([vr_rate_in], loader.fmu.getReal([vr_rate]))
+            _call(gouge, f"doStep at t = {t:.9g} s", lambda t=t, h=h: gouge.fmu.doStep(t, h))
+            t = t_next
+            record(k + 1, t)
+    finally:
+        gouge.close()
+        loader.close()
+    series = {name: rows[:, i].copy() for i, (name, _) in enumerate(COLUMNS)}
+    return CosimResult(series, {**resolved}, lv)
+
+
+def write_csv(result: CosimResult, path: Path) -> None:
+    """cosim.csv: one row per communication point, header ``name [unit]``."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow([f"{name} [{unit}]" for name, unit in COLUMNS])
+        for row in zip(*(result.series[name] for name, _ in COLUMNS), strict=True):
+            w.writerow([repr(float(x)) for x in row])
+
+
+def write_figure(result: CosimResult, path: Path) -> None:
+    """Stress against load-point displacement, and block velocity against time."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    s = result.series
+    fig = Figure(figsize=(9, 3.6))
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.plot(s["load_position"] * 1e3, s["shear_stress"] / 1e6, label="gouge shear stress")
+    ax1.plot(s["load_position"] * 1e3, s["spring_stress"] / 1e6, "--", label="spring stress")
+    ax1.set_xlabel("load-point displacement (mm)")
+    ax1.set_ylabel("stress (MPa)")
+    ax1.legend(loc="best", fontsize="small")
+    ax2.plot(s["time"] * 1e3, s["velocity"], label="block")
+    ax2.axhline(float(result.loader_values["load_velocity"]), color="grey", lw=0.8, label="load point")
+    ax2.set_xlabel("time (ms)")
+    ax2.set_ylabel("velocity (m/s)")
+    ax2.legend(loc="best", fontsize="small")
+    k = result.loader_values["stiffness"]
+    m = result.loader_values["block_mass"]
+    fig.suptitle(f"StzGouge on a spring-block loader: k = {k:g} Pa/m, M = {m:g} kg/m$^2$")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120, metadata={"Software": None})
+
+
+__all__ = ["COLUMNS", "LOADER_REGISTRY", "CosimError", "CosimResult", "cosimulate", "write_csv",
+           "write_figure"]

@@ -1,0 +1,122 @@
+"""Loading an FMU as an fmpy ``FMU2Slave`` with its log captured.
+
+The co-simulation master, the tests and the benchmark all need the same few
+steps: extract, instantiate with a logger that keeps the FMU's messages,
+look value references up by name and set values by their FMI type.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Iterable, Mapping
+from ctypes import byref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.logging import addLoggerProxy
+
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+@dataclass
+class LogRecord:
+    """One message the FMU logged: status name, category and text."""
+
+    status: str
+    category: str
+    message: str
+
+
+@dataclass
+class LoadedSlave:
+    """An instantiated FMU2Slave with its model description, value references and log."""
+
+    fmu: FMU2Slave
+    model_description: Any
+    unzip_dir: str
+    log: list[LogRecord] = field(default_factory=list)
+    callbacks: Any = None
+
+    @property
+    def variables(self) -> dict[str, Any]:
+        """Model variables by name."""
+        return {v.name: v for v in self.model_description.modelVariables}
+
+    def vr(self, name: str) -> int:
+        """Value reference of the variable ``name``."""
+        return self.variables[name].valueReference
+
+    def set(self, values: Mapping[str, Any]) -> None:
+        """Set variables by name, each with the setter of its FMI type."""
+        for name, value in values.items():
+            var = self.variables[name]
+            if var.type == "Real":
+                self.fmu.setReal([var.valueReference], [float(value)])
+            elif var.type == "Integer":
+                self.fmu.setInteger([var.valueReference], [int(value)])
+            elif var.type == "String":
+                self.fmu.setString([var.valueReference], [str(value)])
+            else:
+                raise TypeError(f"variable '{name}' has unsupported type {var.type}")
+
+    def get_reals(self, names: Iterable[str]) -> list[float]:
+        """Real values of the variables ``names``."""
+        names = list(names)
+        return list(self.fmu.getReal([self.vr(n) for n in names]))
+
+    def messages(self, status: str | None = None) -> list[str]:
+        """Logged messages, optionally only those of one status."""
+        return [r.message for r in self.log if status is None or r.status == status]
+
+    def close(self) -> None:
+        """Terminate, free the instance and remove the extracted files."""
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+
+def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None = None,
+         start_time: float = 0.0, initialize: bool = True) -> LoadedSlave:
+    """Extract and instantiate the FMU at ``path``, set ``start`` values and
+    (unless ``initialize`` is False) run it through initialization."""
+    md = read_model_description(str(path))
+    unzip_dir = extract(str(path))
+    fmu = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=instance_name,
+    )
+    slave = LoadedSlave(fmu, md, unzip_dir)
+
+    def logger(_env: Any, _name: Any, status: int, category: bytes, message: bytes) -> None:
+        slave.log.append(LogRecord(
+            STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
+            (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"),
+        ))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    slave.callbacks = callbacks  # keep the ctypes callbacks alive as long as the instance
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    fmu.setupExperiment(startTime=start_time)
+    if start:
+        slave.set(start)
+    if initialize:
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+    return slave
