@@ -1,0 +1,135 @@
+"""The app factory: settings in, a FastAPI app out.
+
+On start the app opens the store, recovers from an unclean stop (runs that
+were running are requeued or marked interrupted; half-written result
+folders are removed), starts the pool and the dispatcher; on stop it ends
+them.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import shutil
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from .dispatcher import Dispatcher
+from .middleware import BodySizeLimit
+from .pool import DaskPool, LocalPool
+from .routes import meta, page, runs, steady
+from .routes.page import STATIC
+from .runner import is_complete
+from .services.errors import InvalidRequestError, QueueFullError, ServiceError
+from .services.versions import code_version
+from .settings import Settings
+from .store import Store
+
+log = logging.getLogger("service")
+
+
+def _recover(settings: Settings, store: Store) -> dict[str, int]:
+    runs_dir = settings.runs_dir
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    for partial in runs_dir.glob(".*.partial"):
+        shutil.rmtree(partial, ignore_errors=True)
+    finished: dict[str, dict] = {}
+    recs, _ = store.list(status="running", limit=10**6)
+    for rec in recs:
+        folder = runs_dir / rec.id
+        if is_complete(folder):
+            try:
+                summary = json.loads((folder / "summary.json").read_text())
+            except (OSError, ValueError):
+                continue
+            finished[rec.id] = {
+                "run_time_s": summary.get("run_time_s"),
+                "diagnostics": summary.get("diagnostics"),
+            }
+    return store.recover(max_attempts=settings.max_attempts, finished=finished)
+
+
+def _json_safe(value: object) -> object:
+    """A JSON-encodable copy: non-finite floats and unknown objects as strings."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, str | int | bool) or value is None:
+        return value
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return str(value)
+
+
+def make_pool(settings: Settings):
+    """The backend the settings ask for."""
+    if settings.scheduler:
+        return DaskPool(settings.scheduler, settings.workers, settings.runner)
+    return LocalPool(settings.workers, settings.runner)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A service instance on ``settings`` (defaults: ./stz-service-data, one worker per core)."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        store = Store(settings.database, progress_write_interval_s=settings.progress_write_interval_s)
+        counts = _recover(settings, store)
+        if any(counts.values()):
+            log.warning("recovered after an unclean stop: %s", counts)
+        dispatcher = Dispatcher(settings=settings, store=store, pool=make_pool(settings))
+        dispatcher.start()
+        app.state.store = store
+        app.state.dispatcher = dispatcher
+        app.state.recovered = counts
+        try:
+            yield
+        finally:
+            dispatcher.stop()
+            store.close()
+
+    app = FastAPI(
+        title="STZ gouge service",
+        version=code_version(),
+        summary="Runs of the Kothari-Elbanna STZ model of a sheared granular fault gouge, over HTTP",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+
+    @app.exception_handler(ServiceError)
+    async def service_error(request: Request, exc: ServiceError) -> JSONResponse:
+        headers = {}
+        if isinstance(exc, QueueFullError):
+            headers["Retry-After"] = str(exc.retry_after_s)
+        if isinstance(exc, InvalidRequestError):
+            detail = [
+                {"type": "value_error", "loc": ["body", *f.split(".")], "msg": str(exc), "input": None}
+                for f in exc.fields
+            ]
+            return JSONResponse({"detail": detail}, status_code=422)
+        return JSONResponse({"detail": str(exc)}, status_code=exc.status_code, headers=headers)
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        detail = []
+        for err in exc.errors():
+            item = {k: err[k] for k in ("type", "loc", "msg") if k in err}
+            if "input" in err:
+                item["input"] = _json_safe(err["input"])
+            if "ctx" in err:
+                item["ctx"] = {k: _json_safe(v) for k, v in err["ctx"].items()}
+            detail.append(item)
+        return JSONResponse({"detail": detail}, status_code=422)
+
+    for module in (meta, runs, steady, page):
+        app.include_router(module.router)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    return app

@@ -1,0 +1,116 @@
+"""What a worker does with one job: run the model and write the results.
+
+Both runners are importable module-level functions so spawned worker
+processes (and Dask workers) can find them.  A job is a plain dict:
+``id``, ``scenario``, ``preset``, ``parameters`` (resolved), ``out_dir`` and,
+for the stub, ``stub_delay_s``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+Progress = Callable[[float], None]
+
+#: Share of the progress bar given to the model; the rest is writing files and figures.
+COMPUTE_SHARE = 0.9
+
+
+def compute(job: dict, progress: Progress | None = None):
+    """The model alone: resolve the loading and integrate (no I/O)."""
+    from stz_core.run import run
+    from stz_core.scenarios import get
+
+    params = job["parameters"]
+    loading = get(job["scenario"]).loading(params) if job.get("scenario") else None
+    return run(params, loading, progress=progress)
+
+
+def write(job: dict, result) -> dict:
+    """Write the result folder atomically; return what the store keeps."""
+    from stz_core.io import write_run
+
+    write_run(
+        result,
+        Path(job["out_dir"]),
+        scenario=job.get("scenario"),
+        preset=job.get("preset"),
+        figure_formats=("png", "svg"),
+    )
+    return {"run_time_s": result.wall_time, "diagnostics": result.diagnostics.as_dict()}
+
+
+def execute_stz(job: dict, progress: Progress) -> dict:
+    """Run the model with ``stz_core.run.run`` and write it with ``stz_core.io.write_run``."""
+    t0 = time.perf_counter()
+    result = compute(job, lambda f: progress(COMPUTE_SHARE * f))
+    progress(COMPUTE_SHARE)
+    info = write(job, result)
+    info["run_time_s"] = time.perf_counter() - t0
+    return info
+
+
+# A 1x1 white PNG.
+_PNG = bytes.fromhex(
+    "89504e470d0a1a0a0000000d4948445200000001000000010806000000"
+    "1f15c4890000000d49444154789c63f8ffff3f0005fe02fea7d6a4ba0000000049454e44ae426082"
+)
+
+
+def execute_stub(job: dict, progress: Progress) -> dict:
+    """A stand-in that writes placeholder files with the fixed names, taking
+    ``stub_delay_s`` seconds (for API tests and service benchmarks)."""
+    t0 = time.perf_counter()
+    delay = float(job.get("stub_delay_s", 0.0))
+    steps = max(1, int(delay / 0.05))
+    for i in range(steps):
+        if delay > 0:
+            time.sleep(delay / steps)
+        progress((i + 1) / steps * COMPUTE_SHARE)
+    out = Path(job["out_dir"])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    try:
+        for name in ("stress-strain", "compactivity", "localization"):
+            (tmp / f"{name}.png").write_bytes(_PNG)
+            (tmp / f"{name}.svg").write_text(
+                '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"></svg>\n'
+            )
+        (tmp / "timeseries.csv").write_text("strain,shear_stress\n0.0,0.0\n")
+        (tmp / "fields.npz").write_bytes(b"PK\x05\x06" + b"\x00" * 18)  # an empty zip archive
+        summary = {"stub": True, "scenario": job.get("scenario"), "parameters": job["parameters"]}
+        (tmp / "summary.json").write_text(json.dumps(summary))
+        if out.exists():
+            shutil.rmtree(out)
+        os.rename(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"run_time_s": time.perf_counter() - t0, "diagnostics": None}
+
+
+RUNNERS: dict[str, Callable[[dict, Progress], dict]] = {"stz": execute_stz, "stub": execute_stub}
+
+#: The files that make a result folder complete.
+RESULT_FILES = (
+    "timeseries.csv",
+    "fields.npz",
+    "summary.json",
+    "stress-strain.png",
+    "stress-strain.svg",
+    "compactivity.png",
+    "compactivity.svg",
+    "localization.png",
+    "localization.svg",
+)
+
+
+def is_complete(folder: Path) -> bool:
+    """All result files are there (folders appear by atomic rename, so this means finished)."""
+    return all((folder / f).is_file() for f in RESULT_FILES)

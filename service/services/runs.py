@@ -1,0 +1,178 @@
+"""Runs: submit (with deduplication), look up, list, cancel, result files."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import threading
+import uuid
+from dataclasses import asdict
+from pathlib import Path
+
+from stz_core.registry import REGISTRY, ParameterError, resolve
+from stz_core.scenarios import get as get_scenario
+
+from ..dispatcher import Dispatcher
+from ..schemas.parameters import overrides_dict
+from ..schemas.runs import TERMINAL, DataFile, FigureFile, RunCreate, RunStatus
+from ..settings import Settings
+from ..store import RunRecord, Store
+from .errors import ConflictError, InvalidRequestError, NotFoundError, QueueFullError
+from .versions import code_version
+
+RUN_ID = re.compile(r"^[0-9a-f]{32}$")
+_submit_lock = threading.Lock()
+
+
+def _fields_of(message: str) -> list[str]:
+    """The parameter names a core error message quotes ('name')."""
+    return [n for n in re.findall(r"'([A-Za-z_0-9]+)'", message) if n in REGISTRY]
+
+
+def resolve_request(*, request: RunCreate, settings: Settings) -> tuple[dict, list[dict]]:
+    """The full parameter set and the vibration episodes of a request, checked
+    against the registry and the service limits."""
+    overrides = overrides_dict(request.parameters)
+    try:
+        if request.scenario is not None:
+            sc = get_scenario(request.scenario)
+            params = sc.params(request.preset, overrides)
+            episodes = [asdict(e) for e in sc.episodes]
+        else:
+            params = resolve(request.preset, overrides)
+            episodes = []
+    except ParameterError as exc:
+        raise InvalidRequestError(str(exc), [f"parameters.{n}" for n in _fields_of(str(exc))]) from None
+    limits = (
+        ("n_cells", settings.max_n_cells),
+        ("strain_end", settings.max_strain_end),
+    )
+    for name, top in limits:
+        if float(params[name]) > top:
+            raise InvalidRequestError(
+                f"parameter '{name}': {params[name]!r} is above the service limit {top:g}",
+                [f"parameters.{name}"],
+            )
+    outputs = float(params["strain_end"]) / float(params["output_interval"])
+    if outputs > settings.max_outputs:
+        raise InvalidRequestError(
+            f"parameters 'strain_end', 'output_interval': {outputs:.0f} output steps exceed the service "
+            f"limit {settings.max_outputs}; raise output_interval",
+            ["parameters.output_interval"],
+        )
+    return params, episodes
+
+
+def request_key(*, params: dict, episodes: list[dict], version: str) -> str:
+    """What makes two requests the same computation."""
+    blob = json.dumps({"parameters": params, "episodes": episodes, "code_version": version}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _retry_after(*, store: Store, settings: Settings, queued: int) -> int:
+    mean = store.mean_run_time() or 5.0
+    return max(1, min(3600, math.ceil(mean * queued / settings.workers / 4)))
+
+
+def submit_run(
+    *, request: RunCreate, store: Store, dispatcher: Dispatcher, settings: Settings
+) -> tuple[RunRecord, bool]:
+    """Queue a run, or return the existing run of an identical request.
+    Returns the record and whether it was created now."""
+    params, episodes = resolve_request(request=request, settings=settings)
+    version = code_version()
+    key = request_key(params=params, episodes=episodes, version=version)
+    with _submit_lock:
+        existing = store.find_reusable(key)
+        if existing is not None:
+            return existing, False
+        queued = store.count("queued")
+        if queued >= settings.max_queue:
+            raise QueueFullError(
+                f"the queue is full ({queued} runs waiting); try again later",
+                _retry_after(store=store, settings=settings, queued=queued),
+            )
+        rec = store.insert(
+            run_id=uuid.uuid4().hex,
+            key=key,
+            scenario=request.scenario,
+            preset=request.preset,
+            request=request.model_dump(mode="json", exclude_unset=True),
+            params=params,
+            code_version=version,
+        )
+    dispatcher.wake()
+    return rec, True
+
+
+def get_run(*, run_id: str, store: Store) -> RunRecord:
+    """One run, or :class:`NotFoundError`."""
+    rec = store.get(run_id) if RUN_ID.match(run_id) else None
+    if rec is None:
+        raise NotFoundError(f"no run '{run_id}'")
+    return rec
+
+
+def list_runs(
+    *, store: Store, status: RunStatus | None, scenario: str | None, limit: int, offset: int
+) -> tuple[list[RunRecord], int]:
+    """A page of runs, newest first."""
+    return store.list(status=status.value if status else None, scenario=scenario, limit=limit, offset=offset)
+
+
+def cancel_run(*, run_id: str, store: Store, dispatcher: Dispatcher) -> RunRecord:
+    """Cancel a queued or running run (a running one is stopped)."""
+    rec = get_run(run_id=run_id, store=store)
+    if RunStatus(rec.status) in TERMINAL:
+        raise ConflictError(f"run '{run_id}' has already ended ({rec.status})")
+    if not dispatcher.cancel(run_id):
+        rec = get_run(run_id=run_id, store=store)
+        if RunStatus(rec.status) in TERMINAL and rec.status != "cancelled":
+            raise ConflictError(f"run '{run_id}' ended ({rec.status}) before it could be cancelled")
+    return get_run(run_id=run_id, store=store)
+
+
+def result_file(*, run_id: str, name: FigureFile | DataFile, store: Store, settings: Settings) -> Path:
+    """The path of one fixed-name result file of a succeeded run."""
+    rec = get_run(run_id=run_id, store=store)
+    if rec.status != RunStatus.succeeded.value:
+        raise ConflictError(f"run '{run_id}' is {rec.status}; results exist once it has succeeded")
+    path = settings.runs_dir / rec.id / name.value
+    if not path.is_file():
+        raise NotFoundError(f"run '{run_id}' has no file '{name.value}'")
+    return path
+
+
+def to_public(rec: RunRecord):
+    """The API form of a record, with its links."""
+    from ..schemas.runs import RunLinks, RunPublic, RunTimings
+
+    base = f"/runs/{rec.id}"
+    links = RunLinks(self=base, events=f"{base}/events")
+    if rec.status == RunStatus.succeeded.value:
+        links.figures = {f.value: f"{base}/figures/{f.value}" for f in FigureFile}
+        links.data = {d.value: f"{base}/{d.value}" for d in DataFile}
+    wait = None if rec.started_at is None else max(0.0, rec.started_at - rec.created_at)
+    return RunPublic(
+        id=rec.id,
+        status=RunStatus(rec.status),
+        progress=rec.progress,
+        scenario=rec.scenario,
+        preset=rec.preset,
+        code_version=rec.code_version,
+        parameters=rec.params,
+        timings=RunTimings(
+            created_at=rec.created_at,
+            started_at=rec.started_at,
+            finished_at=rec.finished_at,
+            queue_wait_s=wait,
+            run_time_s=rec.run_time_s,
+        ),
+        attempts=rec.attempts,
+        resumed=rec.resumed,
+        error=rec.error,
+        diagnostics=rec.diagnostics,
+        links=links,
+    )
