@@ -35,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="stz",
         description="Kothari-Elbanna STZ model of a sheared granular gouge layer",
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"stz {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_core_commands(sub)
     for name in PLUGINS:
