@@ -1,0 +1,151 @@
+"""StzGouge.fmu: FMU state round trips, independent instances, and refusal of
+bad inputs, time jumps and bad parameters without losing the state."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Discard
+from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, start_values, step_core  # noqa: F401
+
+from fmu import host
+from stz_core.registry import resolve
+
+N_CELLS = 30
+DT = 1e-4
+
+
+def _run(slave: host.LoadedSlave, t0: float, n: int, dt: float = DT) -> np.ndarray:
+    """n steps from t0; the outputs after each."""
+    out = []
+    for k in range(n):
+        slave.fmu.doStep(t0 + k * dt, dt)
+        out.append(slave.get_reals(OUTPUT_NAMES))
+    return np.array(out)
+
+
+def test_get_set_state_and_serialize_restore_identically(fmus):  # noqa: F811
+    p = resolve(overrides={"n_cells": N_CELLS, "xi0": 0.004})
+    a = host.load(fmus.gouge, "a", start_values(p))
+    # another instance on another grid: identical continuation there shows that
+    # the state carries the parameters and the whole chi field
+    b = host.load(fmus.gouge, "b", {"n_cells": 50})
+    try:
+        _run(a, 0.0, 12)
+        state = a.fmu.getFMUstate()
+        blob = a.fmu.serializeFMUstate(state)
+        first = _run(a, 12 * DT, 10)
+        a.fmu.setFMUstate(state)
+        again = _run(a, 12 * DT, 10)
+        np.testing.assert_array_equal(again, first)
+        restored = b.fmu.deSerializeFMUstate(blob)
+        b.fmu.setFMUstate(restored)
+        elsewhere = _run(b, 12 * DT, 10)
+        np.testing.assert_array_equal(elsewhere, first)
+        b.fmu.freeFMUstate(restored)
+        a.fmu.freeFMUstate(state)
+    finally:
+        a.close()
+        b.close()
+    # and the continued run is the core's
+    times = np.arange(23) * DT
+    ref = step_core(p, times, steps=[DT] * 22)
+    for i, name in enumerate(OUTPUT_NAMES):
+        assert_close(first[:, i], ref[name][13:], 1e-10, name)
+
+
+def test_two_instances_with_different_parameters_are_independent(fmus):  # noqa: F811
+    pa = resolve(overrides={"n_cells": N_CELLS, "pressure": 40e6})
+    pb = resolve(overrides={"n_cells": 45, "pressure": 20e6, "strain_rate": 300.0})
+    a = host.load(fmus.gouge, "a", start_values(pa))
+    b = host.load(fmus.gouge, "b", start_values(pb))
+    try:
+        out_a, out_b = [], []
+        for k in range(15):  # interleaved, with different step sizes
+            a.fmu.doStep(k * DT, DT)
+            b.fmu.doStep(2 * k * DT, DT)
+            b.fmu.doStep((2 * k + 1) * DT, DT)
+            out_a.append(a.get_reals(OUTPUT_NAMES))
+            out_b.append(b.get_reals(OUTPUT_NAMES))
+    finally:
+        a.close()
+        b.close()
+    ref_a = step_core(pa, np.arange(16) * DT, steps=[DT] * 15)
+    ref_b = step_core(pb, np.arange(31) * DT, steps=[DT] * 30)
+    for i, name in enumerate(OUTPUT_NAMES):
+        assert_close(np.array(out_a)[:, i], ref_a[name][1:], 1e-10, name)
+        assert_close(np.array(out_b)[:, i], ref_b[name][2::2], 1e-10, name)
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("strain_rate", math.nan), ("strain_rate", math.inf), ("strain_rate", -1.0), ("rho", -0.1),
+     ("rho", math.nan)],
+)
+def test_bad_inputs_give_discard_and_a_message_and_leave_the_state(fmus, name, value):  # noqa: F811
+    p = resolve(overrides={"n_cells": N_CELLS})
+    s = host.load(fmus.gouge, "bad", start_values(p))
+    try:
+        _run(s, 0.0, 5)
+        before = s.get_reals(OUTPUT_NAMES)
+        s.set({name: value})
+        with pytest.raises(FMICallException) as exc:
+            s.fmu.doStep(5 * DT, DT)
+        assert exc.value.status == fmi2Discard
+        errors = s.messages("error")
+        assert errors and f"'{name}'" in errors[-1] and "state is unchanged" in errors[-1]
+        assert s.get_reals(OUTPUT_NAMES) == before
+        s.set({name: float(p[name])})
+        after = _run(s, 5 * DT, 5)
+    finally:
+        s.close()
+    ref = step_core(p, np.arange(11) * DT, steps=[DT] * 10)
+    for i, n in enumerate(OUTPUT_NAMES):
+        assert_close(after[:, i], ref[n][6:], 1e-10, n)
+
+
+@pytest.mark.parametrize("current_time", [0.0, 7 * DT, 3 * DT, math.nan])
+def test_do_step_refuses_a_current_time_that_is_not_its_own(fmus, current_time):  # noqa: F811
+    s = host.load(fmus.gouge, "jump", {"n_cells": N_CELLS})
+    try:
+        _run(s, 0.0, 5)
+        before = s.get_reals(OUTPUT_NAMES)
+        with pytest.raises(FMICallException) as exc:
+            s.fmu.doStep(current_time, DT)
+        assert exc.value.status == fmi2Discard
+        assert "is not the FMU's time" in s.messages("error")[-1]
+        assert s.get_reals(OUTPUT_NAMES) == before
+        s.fmu.doStep(5 * DT, DT)  # its own time still works
+    finally:
+        s.close()
+
+
+@pytest.mark.parametrize(
+    ("start", "named"),
+    [({"pressure": -1.0}, "'pressure'"), ({"n_cells": 1}, "'n_cells'"),
+     ({"diffusion_form": "cubic"}, "'diffusion_form'"), ({"preset": "nonesuch"}, "'nonesuch'"),
+     ({"B": 100.0}, "'A', 'B', 'chi_hat'")],
+)
+def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start, named):  # noqa: F811
+    s = host.load(fmus.gouge, "badparam", start, initialize=False)
+    try:
+        s.fmu.enterInitializationMode()
+        with pytest.raises(FMICallException) as exc:
+            s.fmu.exitInitializationMode()
+        assert exc.value.status > fmi2Discard
+        assert any(named in m and "initialization refused" in m for m in s.messages())
+    finally:
+        s.fmu.freeInstance()
+
+
+def test_parameters_are_fixed_after_initialization(fmus):  # noqa: F811
+    s = host.load(fmus.gouge, "fixed", {"n_cells": N_CELLS})
+    try:
+        s.set({"pressure": 1e6})
+        assert s.get_reals(["pressure"]) == [float(resolve()["pressure"])]
+        assert "fixed after initialization" in s.messages("error")[-1]
+    finally:
+        s.close()
