@@ -1,0 +1,197 @@
+"""The built FMUs: validation, the modelDescription against the registry, the
+documentation inside, and code isolation between builds and host packages."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import textwrap
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, step_core  # noqa: F401
+
+from fmu import host
+from fmu.build import BuildError, build, core_directory, stage_package
+from fmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
+from fmu.loader_params import LOADER_REGISTRY
+from fmu.model_description import BASE_UNITS
+from stz_core.registry import DEFAULTS, REGISTRY, resolve
+
+
+def _md(fmu_file: Path) -> ET.Element:
+    with zipfile.ZipFile(fmu_file) as zf:
+        return ET.fromstring(zf.read("modelDescription.xml"))
+
+
+def _variables(root: ET.Element) -> dict[str, ET.Element]:
+    return {sv.get("name"): sv for sv in root.iter("ScalarVariable")}
+
+
+@pytest.mark.parametrize("which", ["gouge", "loader"])
+def test_fmpy_validate_reports_no_problems(fmus, which):  # noqa: F811
+    path = fmus.gouge if which == "gouge" else fmus.loader
+    assert validate_fmu(str(path)) == []
+
+
+def test_gouge_variables_are_the_registry(fmus):  # noqa: F811
+    root = _md(fmus.gouge)
+    cs = root.find("CoSimulation")
+    assert cs.get("canGetAndSetFMUstate") == "true"
+    assert cs.get("canSerializeFMUstate") == "true"
+    assert cs.get("canHandleVariableCommunicationStepSize") == "true"
+    assert root.find("DefaultExperiment") is not None
+    units = {u.get("name") for u in root.iter("Unit")}
+    variables = _variables(root)
+    expected = set(REGISTRY) - set(NOT_VARIABLES) | {"preset"} | {n for n, _, _ in OUTPUTS}
+    assert set(variables) == expected
+    for name, p in REGISTRY.items():
+        if name in NOT_VARIABLES:
+            continue
+        sv = variables[name]
+        assert sv.get("description")
+        assert sv.get("causality") == ("input" if name in INPUTS else "parameter")
+        if p.kind == "choice":
+            typed = sv.find("String")
+            assert typed.get("start") == p.default
+            assert sv.get("variability") == "fixed"
+            continue
+        typed = sv.find("Integer" if p.kind == "integer" else "Real")
+        assert typed is not None, name
+        assert float(typed.get("start")) == float(p.default)
+        if p.minimum is not None:
+            assert float(typed.get("min")) == p.minimum
+        if p.maximum is not None:
+            assert float(typed.get("max")) == p.maximum
+        if p.kind == "integer":
+            assert sv.get("variability") == "fixed"
+        else:
+            assert typed.get("unit") == p.unit
+            assert p.unit in units
+    for name, unit, _ in OUTPUTS:
+        sv = variables[name]
+        assert sv.get("causality") == "output" and sv.get("initial") == "exact"
+        assert sv.find("Real").get("unit") == unit
+    assert variables["preset"].find("String").get("start") == "table1"
+    for unit in units:
+        assert unit in BASE_UNITS
+
+
+def test_loader_variables_and_units(fmus):  # noqa: F811
+    variables = _variables(_md(fmus.loader))
+    for name, p in LOADER_REGISTRY.items():
+        typed = variables[name].find("Real")
+        assert typed.get("unit") == p.unit and float(typed.get("start")) == float(p.default)
+    assert variables["load_velocity"].get("causality") == "input"
+    assert variables["shear_stress"].get("causality") == "input"
+    assert variables["strain_rate"].find("Real").get("unit") == "1/s"
+    # the loader's thickness is the gouge's registry entry
+    assert LOADER_REGISTRY["thickness"] is REGISTRY["thickness"]
+    assert float(variables["load_velocity"].find("Real").get("start")) == pytest.approx(
+        DEFAULTS["thickness"] * DEFAULTS["strain_rate"], rel=1e-15)
+
+
+@pytest.mark.parametrize("which", ["gouge", "loader"])
+def test_documentation_inside_the_fmu_lists_every_variable(fmus, which):  # noqa: F811
+    path = fmus.gouge if which == "gouge" else fmus.loader
+    with zipfile.ZipFile(path) as zf:
+        page = zf.read("documentation/index.html").decode()
+    for name in _variables(_md(path)):
+        assert f"<td>{name}</td>" in page
+    assert "numpy and scipy" in page and "Host requirements" in page
+
+
+def test_module_names_inside_are_unique_to_the_build(fmus):  # noqa: F811
+    with zipfile.ZipFile(fmus.gouge) as zf:
+        names = zf.namelist()
+        module = zf.read("resources/slavemodule.txt").decode().strip()
+    assert module == f"stzgouge_{fmus.source_hash}"
+    assert f"resources/stzfmu_{fmus.source_hash}/stz_core/layer.py" in names
+    tops = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") >= 2}
+    assert "stz_core" not in tops and "fmu" not in tops
+
+
+def test_the_build_refuses_vendored_code_with_absolute_core_imports(tmp_path):
+    core = tmp_path / "core"
+    shutil.copytree(core_directory(), core, ignore=shutil.ignore_patterns("__pycache__"))
+    with open(core / "grid.py", "a") as f:
+        f.write("\nfrom stz_core import registry  # noqa\n")
+    (tmp_path / "stage").mkdir()
+    with pytest.raises(BuildError, match="imports 'stz_core' absolutely"):
+        stage_package(tmp_path / "stage", "stzfmu_test", core)
+
+
+_MARKED = """
+
+# test marker: this build reports twice the shear stress
+_outputs_of = GougeLayer.outputs_of
+
+
+def _marked(self, t, y, rho, strain_rate):
+    import dataclasses
+
+    o = _outputs_of(self, t, y, rho, strain_rate)
+    return dataclasses.replace(o, shear_stress=2.0 * o.shear_stress)
+
+
+GougeLayer.outputs_of = _marked
+"""
+
+
+def test_two_builds_in_one_process_each_run_their_own_code(fmus, tmp_path):  # noqa: F811
+    core = tmp_path / "core"
+    shutil.copytree(core_directory(), core, ignore=shutil.ignore_patterns("__pycache__"))
+    with open(core / "layer.py", "a") as f:
+        f.write(_MARKED)
+    other = build(tmp_path / "other", core_dir=core)
+    assert other.source_hash != fmus.source_hash
+    a = host.load(fmus.gouge, "a", {"n_cells": 30})
+    b = host.load(other.gouge, "b", {"n_cells": 30})
+    try:
+        for k in range(5):
+            a.fmu.doStep(k * 1e-4, 1e-4)
+            b.fmu.doStep(k * 1e-4, 1e-4)
+        sa, sb = a.get_reals(["shear_stress"])[0], b.get_reals(["shear_stress"])[0]
+    finally:
+        a.close()
+        b.close()
+    ref = step_core(resolve(overrides={"n_cells": 30}), np.arange(6) * 1e-4, steps=[1e-4] * 5)
+    assert_close([sa], ref["shear_stress"][-1:], 1e-10)
+    assert sb == 2.0 * sa
+
+
+def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_path):  # noqa: F811
+    decoy = tmp_path / "decoy" / "stz_core"
+    decoy.mkdir(parents=True)
+    (decoy / "__init__.py").write_text('raise ImportError("decoy stz_core imported")\n')
+    (decoy / "layer.py").write_text('raise ImportError("decoy stz_core.layer imported")\n')
+    script = textwrap.dedent(f"""
+        import json, sys
+        sys.path.insert(0, {str(Path(host.__file__).parents[1])!r})
+        sys.path.insert(0, {str(decoy.parent)!r})
+        try:
+            import stz_core
+        except ImportError as exc:
+            assert "decoy" in str(exc), exc
+        else:
+            raise SystemExit("the decoy stz_core did not shadow the real one")
+        from fmu import host
+        s = host.load({str(fmus.gouge)!r}, "isolated", {{"n_cells": 30}})
+        for k in range(5):
+            s.fmu.doStep(k * 1e-4, 1e-4)
+        print(json.dumps(s.get_reals({list(OUTPUT_NAMES)!r})))
+        s.close()
+    """)
+    # fmu.host imports no stz_core; the decoy shadows the real one in the child
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    ref = step_core(resolve(overrides={"n_cells": 30}), np.arange(6) * 1e-4, steps=[1e-4] * 5)
+    for value, name in zip(got, OUTPUT_NAMES, strict=True):
+        assert_close([value], ref[name][-1:], 1e-10, name)
