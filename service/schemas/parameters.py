@@ -24,9 +24,8 @@ PresetName = Literal[tuple(PRESETS)]  # type: ignore[valid-type]
 
 def _annotation(p: Parameter, *, limited: bool) -> Any:
     """The field type of one parameter, with its bounds as constraints."""
-    extra = {"unit": p.unit, "symbol": p.symbol, "group": p.group}
     if p.kind == "choice":
-        return Annotated[Literal[p.choices], Field(description=p.description, json_schema_extra=extra)]
+        return Literal[p.choices]
     bounds: dict[str, float] = {}
     maximum = p.maximum
     if limited and p.name in SERVICE_MAXIMA:
@@ -36,13 +35,23 @@ def _annotation(p: Parameter, *, limited: bool) -> Any:
     if maximum is not None:
         bounds["le" if p.max_inclusive else "lt"] = maximum
     if p.kind == "integer":
-        return Annotated[
-            int, Field(strict=True, description=p.description, json_schema_extra=extra, **bounds)
-        ]
+        return Annotated[int, Field(strict=True, **bounds)]
     return Annotated[
         float,
-        Field(strict=True, allow_inf_nan=False, description=p.description, json_schema_extra=extra, **bounds),
+        Field(strict=True, allow_inf_nan=False, **bounds),
     ]
+
+
+def _field(p: Parameter, default: Any) -> Any:
+    """The field's documentation: description, unit, symbol, group, range, registry default."""
+    extra = {
+        "unit": p.unit,
+        "symbol": p.symbol,
+        "group": p.group,
+        "range": p.range_text(),
+        "registry_default": p.default,
+    }
+    return Field(default, description=f"{p.description} ({p.unit or 'choice'})", json_schema_extra=extra)
 
 
 _STRICT = ConfigDict(extra="forbid")
@@ -50,7 +59,7 @@ _STRICT = ConfigDict(extra="forbid")
 
 def _overrides_model() -> type[BaseModel]:
     fields: dict[str, Any] = {
-        name: (_annotation(p, limited=True) | None, None) for name, p in REGISTRY.items()
+        name: (_annotation(p, limited=True) | None, _field(p, None)) for name, p in REGISTRY.items()
     }
     return create_model(
         "ParameterOverrides",
@@ -61,7 +70,9 @@ def _overrides_model() -> type[BaseModel]:
 
 
 def _resolved_model() -> type[BaseModel]:
-    fields: dict[str, Any] = {name: (_annotation(p, limited=False), ...) for name, p in REGISTRY.items()}
+    fields: dict[str, Any] = {
+        name: (_annotation(p, limited=False), _field(p, ...)) for name, p in REGISTRY.items()
+    }
     return create_model(
         "ResolvedParameters",
         __config__=ConfigDict(extra="forbid"),

@@ -1,0 +1,171 @@
+"""Shared helpers of the service tests: an in-process app on a temporary data
+dir, and a real ``stz serve`` process on loopback (127.0.0.1 only)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("fastapi")
+
+from fastapi.testclient import TestClient
+
+from service import Settings, create_app
+
+#: A run small enough for tests: about a second with its figures.
+TINY = {"n_cells": 30, "strain_end": 0.5}
+TERMINAL = ("succeeded", "failed", "cancelled")
+
+
+@contextlib.contextmanager
+def client(tmp_path: Path, **settings: object) -> Iterator[TestClient]:
+    """A TestClient on a fresh app (stub runner unless told otherwise)."""
+    opts: dict[str, object] = {"data_dir": tmp_path / "data", "workers": 1, "runner": "stub"}
+    opts.update(settings)
+    app = create_app(Settings(**opts))  # type: ignore[arg-type]
+    with TestClient(app) as c:
+        yield c
+
+
+def wait_for(c, run_id: str, statuses=TERMINAL, timeout: float = 60.0) -> dict:
+    """Poll a run until its status is one of ``statuses``."""
+    deadline = time.monotonic() + timeout
+    while True:
+        rec = c.get(f"/runs/{run_id}").json()
+        if rec["status"] in statuses:
+            return rec
+        if time.monotonic() > deadline:
+            raise AssertionError(f"run {run_id} still {rec['status']} after {timeout} s")
+        time.sleep(0.05)
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """``stz serve`` in a subprocess, listening on 127.0.0.1."""
+
+    def __init__(self, data_dir: Path, *args: str) -> None:
+        self.data_dir = data_dir
+        self.args = args
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.proc: subprocess.Popen | None = None
+        self.log = data_dir.parent / f"server-{self.port}.log"
+
+    def start(self, timeout: float = 60.0) -> Server:
+        cmd = [
+            sys.executable,
+            "-m",
+            "stz_core.cli",
+            "serve",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(self.port),
+            "--data-dir",
+            str(self.data_dir),
+            *self.args,
+        ]
+        self._log = open(self.log, "ab")
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise AssertionError(f"stz serve exited with {self.proc.returncode}: {self.log.read_text()}")
+            try:
+                if self.get("/health")[0] == 200:
+                    return self
+            except OSError:
+                pass
+            time.sleep(0.1)
+        raise AssertionError(f"stz serve did not come up: {self.log.read_text()}")
+
+    def request(self, method: str, path: str, body: object | None = None, timeout: float = 30.0):
+        data = None if body is None else json.dumps(body).encode()
+        req = urllib.request.Request(self.base + path, data=data, method=method)
+        if data is not None:
+            req.add_header("Content-Type", "application/json")
+        try:
+            with urllib.request.urlopen(req, timeout=timeout) as r:
+                raw = r.read()
+                return (
+                    r.status,
+                    (json.loads(raw) if r.headers.get_content_type() == "application/json" else raw),
+                    r.headers,
+                )
+        except urllib.error.HTTPError as e:
+            raw = e.read()
+            return e.code, json.loads(raw) if raw.startswith(b"{") else raw, e.headers
+
+    def get(self, path: str):
+        return self.request("GET", path)[:2]
+
+    def post(self, path: str, body: object):
+        return self.request("POST", path, body)
+
+    def wait(self, run_id: str, statuses=TERMINAL, timeout: float = 60.0) -> dict:
+        deadline = time.monotonic() + timeout
+        while True:
+            rec = self.get(f"/runs/{run_id}")[1]
+            if rec["status"] in statuses:
+                return rec
+            if time.monotonic() > deadline:
+                raise AssertionError(f"run {run_id} still {rec['status']} after {timeout} s")
+            time.sleep(0.05)
+
+    def kill9(self) -> None:
+        """SIGKILL the server process alone (its workers must notice and exit)."""
+        assert self.proc is not None
+        os.kill(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(10)
+        self._log.close()
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(15)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(5)
+        if self.proc is not None:
+            with contextlib.suppress(Exception):
+                self._log.close()
+
+
+def pid_alive(pid: int) -> bool:
+    """True while a process with this id exists and is not a zombie."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@contextlib.contextmanager
+def server(data_dir: Path, *args: str) -> Iterator[Server]:
+    s = Server(data_dir, *args).start()
+    try:
+        yield s
+    finally:
+        s.stop()
