@@ -1,0 +1,162 @@
+"""The spring-block loader, the co-simulation of the pair, the SSP system,
+libcosimpy as a second importer, and the ``stz fmu build`` / ``stz cosim`` commands."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from fmpy.ssp.simulation import simulate_ssp
+from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, step_core  # noqa: F401
+from scipy.integrate import solve_ivp
+
+from fmu import host
+from fmu.cosim import cosimulate
+from fmu.spring_block import BlockState, step
+from stz_core.cli import main
+from stz_core.registry import resolve
+
+N_CELLS = 30
+DT = 1e-4
+
+
+@pytest.mark.parametrize(
+    ("mass", "stiffness", "dt"),
+    [(1e3, 1e12, 1e-4), (1.0, 1e8, 3e-3), (50.0, 2e9, 1e-15), (1e3, 1e10, 0.05)],
+)
+def test_spring_block_step_is_the_exact_solution(mass, stiffness, dt):
+    """Against an independent high-accuracy ODE integration of M v' = k (x_l - x) - s."""
+    v_load, stress = 1.7, 3e6
+    s0 = BlockState(load_position=0.01, position=0.004, velocity=0.3, mean_velocity=0.0)
+    got = step(s0, dt, v_load, stress, mass, stiffness)
+
+    def rhs(_t, y):
+        xl, x, v = y
+        return [v_load, v, (stiffness * (xl - x) - stress) / mass]
+
+    w = math.sqrt(stiffness / mass)
+    sol = solve_ivp(rhs, (0.0, dt), [s0.load_position, s0.position, s0.velocity], method="DOP853",
+                    rtol=1e-12, atol=1e-16, max_step=0.05 / w)
+    xl, x, v = sol.y[:, -1]
+    assert got.load_position == pytest.approx(xl, rel=1e-12)
+    assert got.position == pytest.approx(x, rel=1e-9, abs=1e-15)
+    assert got.velocity == pytest.approx(v, rel=1e-7, abs=1e-9 * abs(v_load))
+    # the mean velocity is the displacement over the step, formed without cancellation
+    if dt < 1e-9:
+        accel = (stiffness * (s0.load_position - s0.position) - stress) / mass
+        assert got.mean_velocity == pytest.approx(s0.velocity + 0.5 * accel * dt, rel=1e-9)
+    # two half steps are one step
+    half = step(step(s0, dt / 2, v_load, stress, mass, stiffness), dt / 2, v_load, stress, mass, stiffness)
+    assert half.position == pytest.approx(got.position, rel=1e-12, abs=1e-18)
+    assert half.velocity == pytest.approx(got.velocity, rel=1e-9, abs=1e-12)
+
+
+def _stiff_error(fmus, stiffness: float) -> float:  # noqa: F811
+    p = resolve(overrides={"n_cells": N_CELLS})
+    rate = float(p["strain_rate"])
+    h = float(p["thickness"])
+    res = cosimulate(fmus.gouge, fmus.loader, {"n_cells": N_CELLS},
+                     {"stiffness": stiffness, "load_velocity": h * rate}, stop_time=5e-3, step_size=DT)
+    # kinematics of the coupling: the gouge shears by the block displacement / h
+    assert_close(res["strain"], res["position"] / h, 1e-12, "strain")
+    direct = step_core(p, res["time"])
+    stress = direct["shear_stress"]
+    return float(np.max(np.abs(res["shear_stress"] - stress)) / np.max(np.abs(stress)))
+
+
+def test_stiff_spring_cosimulation_reproduces_the_direct_constant_rate_run(fmus):  # noqa: F811
+    p = resolve()
+    # The spring stretches by s/k, so the layer's strain lags the load point's
+    # by s/(k h): a stress error of at most G/(k h) relative to the stress.
+    compliance = float(p["shear_modulus"]) / float(p["thickness"])
+    err_stiff = _stiff_error(fmus, 1e14)
+    assert err_stiff <= compliance / 1e14
+    err_soft = _stiff_error(fmus, 1e12)
+    assert err_soft <= compliance / 1e12
+    assert 30.0 < err_soft / err_stiff < 300.0  # the error goes as 1/k
+
+
+def test_ssp_system_runs_with_fmpy(fmus):  # noqa: F811
+    steps = 30
+    res = simulate_ssp(str(fmus.ssp), stop_time=steps * DT, step_size=DT)
+    # its loop runs while the accumulated time is below the stop time
+    assert len(res) in (steps, steps + 1)
+    steps = len(res)
+    h = float(resolve()["thickness"])
+    strain, position = res["gouge.strain"], res["loader.position"]
+    stress = res["gouge.shear_stress"]
+    # fmpy's SSP master is a Jacobi scheme with connectors starting at 0: the
+    # gouge holds the loader's previous output, so after step k it has sheared
+    # by the block displacement of step k-1 / h (and not at all in step 0)
+    assert strain[0] == 0.0
+    assert_close(strain[1:], position[:-1] / h, 1e-12, "strain")
+    # with the default stiff spring its stress is the direct run's one step late
+    direct = step_core(resolve(), np.arange(steps) * DT)["shear_stress"]
+    assert_close(stress, direct, 1e-2, "shear_stress")
+    assert np.all(np.isfinite(res["loader.velocity"]))
+
+
+def test_libcosimpy_gives_the_same_answer_as_fmpy(fmus):  # noqa: F811
+    from libcosimpy.CosimEnums import CosimExecutionState
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    n_steps = 20
+    execution = CosimExecution.from_step_size(step_size=round(DT * 1e9))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus.gouge), instance_name="gouge"))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+    execution.integer_initial_value(index, refs["n_cells"], N_CELLS)
+    execution.real_initial_value(index, refs["strain_rate"], 250.0)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    assert execution.step(n_steps)
+    assert execution.status().state == CosimExecutionState.STOPPED.value
+    assert execution.status().current_time == n_steps * round(DT * 1e9)
+    got = observer.last_real_values(index, [refs[n] for n in OUTPUT_NAMES])
+    s = host.load(fmus.gouge, "fmpy", {"n_cells": N_CELLS, "strain_rate": 250.0})
+    try:
+        for k in range(n_steps):
+            s.fmu.doStep(k * DT, DT)
+        expected = s.get_reals(OUTPUT_NAMES)
+    finally:
+        s.close()
+    for value, ref, name in zip(got, expected, OUTPUT_NAMES, strict=True):
+        assert value == pytest.approx(ref, rel=1e-9, abs=1e-300), name
+    assert got[OUTPUT_NAMES.index("strain")] == pytest.approx(250.0 * n_steps * DT, rel=1e-12)
+
+
+def test_cli_build_writes_both_fmus_and_the_ssp(tmp_path, capsys):
+    assert main(["fmu", "build", "--out", str(tmp_path / "dist")]) == 0
+    names = {p.name for p in (tmp_path / "dist").iterdir()}
+    assert names == {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGougeSpringBlock.ssp"}
+    assert "StzGouge.fmu" in capsys.readouterr().out
+
+
+def test_cli_cosim_writes_csv_and_figure(fmus, tmp_path):  # noqa: F811
+    out = tmp_path / "run"
+    argv = ["cosim", "--fmu-dir", str(fmus.gouge.parent), "--set", f"n_cells={N_CELLS}",
+            "--loader", "stiffness=1e11", "--stop-time", "2e-3", "--step", "1e-4", "--out", str(out)]
+    assert main(argv) == 0
+    with open(out / "cosim.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0][0] == "time [s]" and "shear_stress [Pa]" in rows[0]
+    assert len(rows) == 1 + 21
+    assert float(rows[-1][0]) == pytest.approx(2e-3)
+    assert (out / "cosim.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["--loader", "stiffness=-5"], "'stiffness'"), (["--loader", "mass=3"], "unknown loader parameter"),
+     (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge")],
+)
+def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, capsys, args, message):  # noqa: F811
+    out = tmp_path / "run"
+    assert main(["cosim", "--fmu-dir", str(fmus.gouge.parent), *args, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
