@@ -40,8 +40,9 @@ STATUS_NOTES = """
 reason when an input is bad (NaN, infinite or out of range), when <code>currentCommunicationPoint</code>
 is not the FMU's own time, or when the implicit solver fails.  (pythonfmu 0.7 can report only
 OK or Discard from a step without destroying the instance.)</li>
-<li>Parameters outside their ranges are refused at <code>fmi2ExitInitializationMode</code> with a message
-naming the parameter.</li>
+<li>Parameters outside their ranges are refused at <code>fmi2ExitInitializationMode</code> by a logged
+message (status error) naming the parameter; every later <code>fmi2DoStep</code> then returns
+<code>fmi2Discard</code> with that message.</li>
 <li><code>canGetAndSetFMUstate</code> and <code>canSerializeFMUstate</code> are true: the state holds every
 value needed to continue identically.</li>
 </ul>

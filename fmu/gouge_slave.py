@@ -10,8 +10,11 @@ False to ``fmi2Discard``.  So ``do_step`` never raises: a bad input, a time
 jump or a solver failure returns ``fmi2Discard`` with the state unchanged, and
 logs a message naming the problem (status ``fmi2Error`` in the log for bad
 input and jumps, ``fmi2Discard`` for a solver failure).  Parameters outside
-the registry's ranges raise at ``exitInitializationMode`` (the host sees a
-non-OK status and the logged message naming the parameter).
+the registry's ranges are refused at ``exitInitializationMode`` by a logged
+message (status ``fmi2Error``) naming the parameter, and every later step
+returns ``fmi2Discard`` with that message: raising there would become
+``fmi2Fatal``, after which pythonfmu 0.7 cannot free the instance safely
+(it releases the Python objects twice).
 """
 
 from __future__ import annotations
@@ -82,6 +85,7 @@ class StzGouge(Fmi2Slave):
         self._out = self._layer.outputs()
         self._time = 0.0
         self._initialized = False
+        self._refused: str | None = None
         self.register_variable(string_parameter(
             "preset",
             "named parameter set applied under the parameters set to non-default values; one of "
@@ -137,8 +141,11 @@ class StzGouge(Fmi2Slave):
         try:
             params = self.resolved_parameters()
         except registry.ParameterError as exc:
-            self.log(f"initialization refused: {exc}", Fmi2Status.error)
-            raise
+            # Raising here would become fmi2Fatal, after which pythonfmu 0.7
+            # cannot even free the instance safely; refuse by message instead.
+            self._refused = f"initialization refused: {exc}"
+            self.log(self._refused, Fmi2Status.error)
+            return
         self._layer = layer_module.GougeLayer(params)
         self._values = {k: params[k] for k in self._values}  # report the values in use
         self._out = self._layer.outputs()
@@ -148,7 +155,7 @@ class StzGouge(Fmi2Slave):
         """One ``advance`` over ``step_size`` with the inputs held; False (discard)
         with a logged message and the state unchanged on any problem."""
         if not self._initialized:
-            self.log("do_step called before initialization", Fmi2Status.error)
+            self.log(self._refused or "do_step called before initialization", Fmi2Status.error)
             return False
         if not time_matches(current_time, self._time):
             self.log(
@@ -187,8 +194,9 @@ class StzGouge(Fmi2Slave):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         """Restore a state from :meth:`_get_fmu_state` (or its JSON round trip)."""
-        if state.get("format") != STATE_FORMAT:
-            raise ValueError(f"not a StzGouge state (format {state.get('format')!r})")
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            self.log("setFMUstate ignored: not a StzGouge state", Fmi2Status.error)
+            return
         if dict(state["params"]) != dict(self._layer.params):
             self._layer = layer_module.GougeLayer(state["params"])
         self._layer.set_state(layer_module.LayerState.from_dict(state["layer"]))

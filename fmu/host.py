@@ -7,6 +7,7 @@ look value references up by name and set values by their FMI type.
 
 from __future__ import annotations
 
+import itertools
 import shutil
 from collections.abc import Iterable, Mapping
 from ctypes import byref
@@ -47,6 +48,7 @@ class LoadedSlave:
     unzip_dir: str
     log: list[LogRecord] = field(default_factory=list)
     callbacks: Any = None
+    key: int = 0
 
     @property
     def variables(self) -> dict[str, Any]:
@@ -86,6 +88,27 @@ class LoadedSlave:
         finally:
             self.fmu.freeInstance()
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            _LOGS.pop(self.key, None)
+
+
+#: Logs by instance key.  fmpy's logger proxy (which formats the FMU's
+#: printf-style messages) keeps one logger for the whole process, so there is
+#: one logger function, and each instance's componentEnvironment is its key.
+_LOGS: dict[int, list[LogRecord]] = {}
+_KEYS = itertools.count(1)
+
+
+def _log(env: Any, _name: Any, status: int, category: bytes, message: bytes) -> None:
+    log = _LOGS.get(int(env or 0))
+    if log is None:
+        return
+    log.append(LogRecord(
+        STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
+        (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"),
+    ))
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_log)
 
 
 def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None = None,
@@ -99,19 +122,16 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
         instanceName=instance_name,
     )
     slave = LoadedSlave(fmu, md, unzip_dir)
-
-    def logger(_env: Any, _name: Any, status: int, category: bytes, message: bytes) -> None:
-        slave.log.append(LogRecord(
-            STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
-            (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"),
-        ))
-
+    key = next(_KEYS)
+    _LOGS[key] = slave.log
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.logger = _LOGGER
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    callbacks.componentEnvironment = key
     addLoggerProxy(byref(callbacks))
-    slave.callbacks = callbacks  # keep the ctypes callbacks alive as long as the instance
+    slave.callbacks = callbacks  # keep the ctypes structure alive as long as the instance
+    slave.key = key
     fmu.instantiate(callbacks=callbacks, loggingOn=True)
     fmu.setupExperiment(startTime=start_time)
     if start:

@@ -67,6 +67,7 @@ class SpringBlockLoader(Fmi2Slave):
         self._params = resolve_loader()
         self._time = 0.0
         self._initialized = False
+        self._refused: str | None = None
         self._block = self._initial_block()
         for name, p in LOADER_REGISTRY.items():
             if name in INPUTS:
@@ -118,8 +119,9 @@ class SpringBlockLoader(Fmi2Slave):
         try:
             self._params = resolve_loader({**self._values, "load_velocity": self._inputs["load_velocity"]})
         except ParameterError as exc:
-            self.log(f"initialization refused: {exc}", Fmi2Status.error)
-            raise
+            self._refused = f"initialization refused: {exc}"  # see fmu.gouge_slave: never raise
+            self.log(self._refused, Fmi2Status.error)
+            return
         self._block = self._initial_block()
         self._initialized = True
 
@@ -127,7 +129,7 @@ class SpringBlockLoader(Fmi2Slave):
         """Advance the block exactly over the step; False (discard) with a
         logged message and the state unchanged on bad input or a time jump."""
         if not self._initialized:
-            self.log("do_step called before initialization", Fmi2Status.error)
+            self.log(self._refused or "do_step called before initialization", Fmi2Status.error)
             return False
         if not time_matches(current_time, self._time):
             self.log(f"do_step refused: current_time = {current_time!r} s is not the FMU's time "
@@ -166,8 +168,9 @@ class SpringBlockLoader(Fmi2Slave):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         """Restore a state from :meth:`_get_fmu_state` (or its JSON round trip)."""
-        if state.get("format") != STATE_FORMAT:
-            raise ValueError(f"not a SpringBlockLoader state (format {state.get('format')!r})")
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            self.log("setFMUstate ignored: not a SpringBlockLoader state", Fmi2Status.error)
+            return
         self._initialized = bool(state["initialized"])
         self._time = float(state["time"])
         self._values = {k: float(v) for k, v in state["values"].items()}

@@ -133,12 +133,15 @@ def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start
     s = host.load(fmus.gouge, "badparam", start, initialize=False)
     try:
         s.fmu.enterInitializationMode()
+        s.fmu.exitInitializationMode()
+        refusal = [m for m in s.messages("error") if "initialization refused" in m]
+        assert refusal and named in refusal[0]
         with pytest.raises(FMICallException) as exc:
-            s.fmu.exitInitializationMode()
-        assert exc.value.status > fmi2Discard
-        assert any(named in m and "initialization refused" in m for m in s.messages())
+            s.fmu.doStep(0.0, DT)
+        assert exc.value.status == fmi2Discard
+        assert named in s.messages("error")[-1]
     finally:
-        s.fmu.freeInstance()
+        s.close()
 
 
 def test_parameters_are_fixed_after_initialization(fmus):  # noqa: F811
@@ -149,3 +152,18 @@ def test_parameters_are_fixed_after_initialization(fmus):  # noqa: F811
         assert "fixed after initialization" in s.messages("error")[-1]
     finally:
         s.close()
+
+
+def test_each_instance_logs_to_its_own_record(fmus):  # noqa: F811
+    a = host.load(fmus.gouge, "a", {"n_cells": N_CELLS})
+    b = host.load(fmus.gouge, "b", {"n_cells": N_CELLS})
+    try:
+        b.set({"rho": -1.0})
+        with pytest.raises(FMICallException):
+            b.fmu.doStep(0.0, DT)
+        a.fmu.doStep(0.0, DT)
+        assert any("'rho'" in m for m in b.messages("error"))
+        assert a.messages("error") == []
+    finally:
+        a.close()
+        b.close()
