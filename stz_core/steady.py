@@ -142,3 +142,34 @@ def default_rates() -> np.ndarray:
 def as_rows(states: Sequence[SteadyState]) -> list[dict[str, object]]:
     """Plain dictionaries (for CSV and JSON)."""
     return [dataclasses.asdict(s) for s in states]
+
+
+def linear_stability(
+    params: Mapping[str, object], state: SteadyState, stiffness_factor: float = 1.0
+) -> np.ndarray:
+    """Eigenvalues (1/s) of the homogeneous layer linearised about a steady state.
+
+    The unknowns are (chi, mu) of a uniform layer: dchi/dt = F(chi, mu)/tau
+    (eq. chidot) and dmu/dt = k (G/p) (gdot - gdot_pl(chi, mu)) (eq. sdot).
+    ``stiffness_factor`` k scales the elastic stiffness: a band carrying all the
+    flow in a fraction f of the layer behaves like a uniform layer loaded at
+    gdot/f through a stiffness f G, so k = f at rate gdot/f.  A positive real
+    part means the steady sliding is unstable (the onset of stick-slip); an
+    oscillatory pair (complex eigenvalues) with positive real part is a Hopf
+    instability.  Derivatives by the complex step, as in the layer's Jacobian.
+    """
+    p = dict(params)
+    p["rho_floor"] = 0.0
+    c = Constants.from_params(p)
+    rho = float(p["rho"])  # type: ignore[arg-type]
+    g_over_p = float(p["shear_modulus"]) / float(p["pressure"]) * stiffness_factor  # type: ignore[arg-type]
+    h = 1e-30
+
+    def f(chi: complex, mu: complex) -> np.ndarray:
+        lr = local_rates(np.array([chi]), mu, rho, state.strain_rate, c)
+        return np.array([lr.chi_rate[0], g_over_p * (state.strain_rate - lr.gdot_pl[0])])
+
+    J = np.empty((2, 2))
+    J[:, 0] = np.imag(f(state.chi + 1j * h, state.mu)) / h
+    J[:, 1] = np.imag(f(state.chi, state.mu + 1j * h)) / h
+    return np.linalg.eigvals(J)

@@ -100,3 +100,27 @@ def test_every_root_of_a_multi_root_source_is_returned(monkeypatch):
     monkeypatch.setattr(steady, "_mu_for_rate", lambda chi, rate, rho, c: np.ones_like(chi))
     states = steady.steady_states(steady.steady_params(), 100.0)
     assert [round(s.chi, 12) for s in states] == [0.1, 0.2, 0.4]
+
+
+@pytest.mark.parametrize(("rate", "case"), [(10.0, "frictional-unvibrated"), (100.0, "frictional-vibrated")])
+def test_linear_stability_predicts_the_decay_of_a_perturbation(rate, case):
+    # Second method: the dynamic layer, started a little off the steady state,
+    # relaxes at the slowest eigenvalue of the 2x2 linearisation.
+    from stz_core.layer import GougeLayer, LayerState
+
+    p = steady.case_params(steady.steady_params(overrides={
+        "n_cells": 3, "init_amplitude": 0.0, "rho_floor": 0.0, "rtol": 1e-10, "atol": 1e-14}), case)
+    (s,) = steady.steady_states(p, rate)
+    ev = steady.linear_stability(p, s)
+    lam = ev.real.max()
+    assert lam < 0
+    layer = GougeLayer(p)
+    y = layer.get_state().y.copy()
+    y[:3] = s.chi * (1 + 1e-5)
+    y[3] = s.mu
+    layer.set_state(LayerState(0.0, y, None, rate, float(p["rho"])))
+    dt = 0.2 / abs(lam)
+    dev = np.array([layer.advance(dt, rate, float(p["rho"])).chi_mean - s.chi for _ in range(15)])
+    t = dt * np.arange(1, 16)
+    slope = np.polyfit(t[3:], np.log(np.abs(dev[3:])), 1)[0]
+    assert slope == pytest.approx(lam, rel=0.01)
