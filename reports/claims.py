@@ -1,0 +1,531 @@
+"""The paper's claims (sections IV and V), each with a measurable criterion.
+
+A claim is the paper's statement paraphrased, the section it comes from, the
+criterion in words and a function that evaluates that criterion on the
+:class:`reports.runs.Evidence` of one preset, returning the measured value (as
+text) and the verdict.  Every verdict in ``claims.md`` comes from here; none is
+written by hand.  The criteria use the pure functions of
+:mod:`reports.criteria` and the thresholds defined there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from stz_core.scenarios import IV_DURATIONS, IV_START_STRAIN
+
+from . import criteria as cr
+from .runs import Evidence
+
+Measure = tuple[str, bool]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper and how this project tests it."""
+
+    key: str
+    section: str
+    statement: str
+    criterion: str
+    evaluate: Callable[[Evidence], Measure]
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A claim evaluated for one preset."""
+
+    key: str
+    value: str
+    passed: bool | None  # None: could not be evaluated (the message says why)
+
+
+CLAIMS: list[Claim] = []
+
+
+def claim(key: str, section: str, statement: str, criterion: str) -> Callable:
+    """Register the decorated function as the criterion of a claim."""
+
+    def wrap(fn: Callable[[Evidence], Measure]) -> Callable[[Evidence], Measure]:
+        CLAIMS.append(Claim(key, section, statement, criterion, fn))
+        return fn
+
+    return wrap
+
+
+# --- helpers over the evidence ------------------------------------------------
+
+
+def _s(ev: Evidence, name: str) -> tuple[np.ndarray, np.ndarray]:
+    r = ev.runs[name]
+    return r.series["strain"], r.series["shear_stress"]
+
+
+def _lf(ev: Evidence, name: str) -> tuple[np.ndarray, np.ndarray]:
+    r = ev.runs[name]
+    return r.series["strain"], r.series["localization_fraction"]
+
+
+def _tail_lf(ev: Evidence, name: str) -> float:
+    return cr.tail_mean(*_lf(ev, name))
+
+
+def _steady_at(ev: Evidence, case: str, rate: float) -> tuple[float, float]:
+    g, chi, mu = ev.steady_curve(case)
+    i = int(np.argmin(np.abs(np.log10(g) - np.log10(rate))))
+    if abs(np.log10(g[i]) - np.log10(rate)) > 0.05:
+        raise LookupError(f"no steady state of {case} near {rate:g}/s")
+    return float(chi[i]), float(mu[i])
+
+
+def _episode_end(duration: str) -> float:
+    return IV_START_STRAIN + IV_DURATIONS[duration]
+
+
+def _post_events(ev: Evidence, name: str, duration: str) -> int:
+    """Stick-slip drops after a vibration episode, not counting the first drop
+    after it (the reloading peak, as the run's own first drop is not counted)."""
+    return len(cr.stick_slip_events(*_s(ev, name), start=_episode_end(duration))[1:])
+
+
+def _fmt(values: Sequence[float], spec: str = ".3g") -> str:
+    return ", ".join(format(v, spec) for v in values)
+
+
+REF_IV = "r100-frictional-unvibrated"
+DURATIONS = tuple(IV_DURATIONS)
+
+
+# --- section IV.A: steady states (Fig. 2) -----------------------------------
+
+
+@claim("S1", "IV.A", "At low strain rates (below 1/s) vibration fluidizes the layer: the normalised "
+       "steady shear stress goes very close to zero.",
+       "mu_ss(vibrated) / mu_ss(unvibrated) at 0.1/s, p = 10 MPa, below 0.1 for frictionless and "
+       "frictional grains.")
+def _s1(ev: Evidence) -> Measure:
+    ratios = [_steady_at(ev, f"{f}-vibrated", 0.1)[1] / _steady_at(ev, f"{f}-unvibrated", 0.1)[1]
+              for f in ("frictionless", "frictional")]
+    return f"ratios {_fmt(ratios)}", max(ratios) < 0.1
+
+
+@claim("S2", "IV.A", "Vibration compacts the layer at low rates, pushing the compactivity close to "
+       "chi_tilde.",
+       "|chi_ss(vibrated, 0.1/s) - chi_tilde| below 0.01 for both friction cases.")
+def _s2(ev: Evidence) -> Measure:
+    chi_tilde = float(ev.steady_parameters["chi_tilde"])  # type: ignore[arg-type]
+    gaps = [abs(_steady_at(ev, f"{f}-vibrated", 0.1)[0] - chi_tilde) for f in ("frictionless", "frictional")]
+    return f"|chi_ss - chi_tilde| {_fmt(gaps)}", max(gaps) < 0.01
+
+
+@claim("S3", "IV.A", "The effect of vibration decreases as the strain rate increases at constant "
+       "intensity.",
+       "For frictionless grains, |chi_ss(vibrated) - chi_ss(unvibrated)| strictly decreases over "
+       "0.1, 10, 1000/s.")
+def _s3(ev: Evidence) -> Measure:
+    gaps = [abs(_steady_at(ev, "frictionless-vibrated", g)[0]
+                - _steady_at(ev, "frictionless-unvibrated", g)[0]) for g in (0.1, 10.0, 1000.0)]
+    return f"gaps {_fmt(gaps)}", cr.is_increasing([-x for x in gaps])
+
+
+@claim("S4", "IV.A", "For frictionless grains, vibration gives a monotonic rate-strengthening steady "
+       "response.",
+       "mu_ss of frictionless vibrated grains strictly increases with rate over the whole computed "
+       "range (1e-2 to 1e5/s).")
+def _s4(ev: Evidence) -> Measure:
+    _, _, mu = ev.steady_curve("frictionless-vibrated")
+    steps = np.diff(mu)
+    return f"{int(np.sum(steps <= 0))} non-increasing steps of {steps.size}", cr.is_increasing(mu)
+
+
+@claim("S5", "IV.A", "Frictional grains are rate weakening for strain rates in [1e2, 4e3]/s (the "
+       "origin of stick-slip).",
+       "The main rate-weakening interval of mu_ss (frictional, unvibrated) overlaps [1e2, 4e3]/s by "
+       "at least half a decade.")
+def _s5(ev: Evidence) -> Measure:
+    g, _, mu = ev.steady_curve("frictional-unvibrated")
+    iv = cr.main_weakening_interval(g, mu)
+    if iv is None:
+        return "no rate weakening", False
+    ov = cr.decades_overlap(iv, (1e2, 4e3))
+    return f"weakening {iv[0]:.3g}-{iv[1]:.3g}/s, overlap {ov:.2f} decades", ov >= 0.5
+
+
+@claim("S6", "IV.A", "At low strain rates frictional dissipation compacts the layer: a slightly lower "
+       "steady compactivity than without friction.",
+       "chi_ss(frictional, unvibrated) < chi_ss(frictionless, unvibrated) at 1/s.")
+def _s6(ev: Evidence) -> Measure:
+    a = _steady_at(ev, "frictional-unvibrated", 1.0)[0]
+    b = _steady_at(ev, "frictionless-unvibrated", 1.0)[0]
+    return f"chi_ss {a:.4f} vs {b:.4f}", a < b
+
+
+@claim("S7", "IV.A", "At large strain rates all four systems converge to a rate-strengthening "
+       "response.",
+       "At the highest rate where all four cases have a steady state, the relative spread of mu_ss "
+       "is below 0.05 and every curve rises over the last half decade below it.")
+def _s7(ev: Evidence) -> Measure:
+    from stz_core.steady import CASES
+
+    curves = [ev.steady_curve(c) for c in CASES]
+    top = min(float(g.max()) for g, _, _ in curves)
+    mus = [float(np.interp(np.log10(top), np.log10(g), mu)) for g, _, mu in curves]
+    slopes = [cr.log_slope(g, mu, top / 10**0.5, top) for g, _, mu in curves]
+    spread = cr.relative_spread(mus)
+    return (f"at {top:.3g}/s spread {spread:.3f}, slopes {_fmt(slopes, '.2g')}",
+            spread < 0.05 and min(slopes) > 0)
+
+
+# --- section IV.B: stress-strain (Fig. 3) ------------------------------------
+
+
+@claim("D1", "IV.B", "At 10/s the frictionless unvibrated layer reaches a peak stress, then the "
+       "stress drops sharply (strain softening) to a steady value.",
+       "Softening (peak - final) / peak of r10-frictionless-unvibrated at least 0.05 (final: mean "
+       "over the last 20% of strain).")
+def _d1(ev: Evidence) -> Measure:
+    x = cr.softening(*_s(ev, "r10-frictionless-unvibrated"))
+    return f"softening {x:.3f}", x >= 0.05
+
+
+@claim("D2", "IV.B", "At 10/s friction makes stick-slip apparent; the pattern is periodic.",
+       "r10-frictional-unvibrated has at least 3 stress drops after the first, each above 0.5% of "
+       "the peak stress.")
+def _d2(ev: Evidence) -> Measure:
+    n = len(cr.stick_slip_events(*_s(ev, "r10-frictional-unvibrated")))
+    return f"{n} events", n >= cr.MIN_EVENTS
+
+
+@claim("D3", "IV.B", "At 100/s the frictional unvibrated layer shows stick-slip cycles.",
+       "r100-frictional-unvibrated has at least 3 stress drops after the first, each above 0.5% of "
+       "the peak stress.")
+def _d3(ev: Evidence) -> Measure:
+    n = len(cr.stick_slip_events(*_s(ev, "r100-frictional-unvibrated")))
+    return f"{n} events", n >= cr.MIN_EVENTS
+
+
+@claim("D4", "IV.B, V", "Stick-slip occurs only in systems with frictional grains.",
+       "None of the six frictionless runs (10, 100, 1000/s, with and without vibration) has a "
+       "stress drop after the first.")
+def _d4(ev: Evidence) -> Measure:
+    counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if "frictionless" in n]
+    return f"events {counts}", max(counts) == 0
+
+
+@claim("D5", "IV.B", "At 1000/s no stick-slip occurs, even with friction.",
+       "Each of the four 1000/s runs has fewer than 3 stress drops after the first.")
+def _d5(ev: Evidence) -> Measure:
+    counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if n.startswith("r1000-")]
+    return f"events {counts}", max(counts) < cr.MIN_EVENTS
+
+
+@claim("D6", "IV.B", "At 1000/s all four cases give very similar stress-strain responses.",
+       "Relative spread of the final stresses (mean over the last 20% of strain) of the four "
+       "1000/s runs below 0.1.")
+def _d6(ev: Evidence) -> Measure:
+    finals = [cr.tail_mean(*_s(ev, n)) for n in ev.runs if n.startswith("r1000-")]
+    x = cr.relative_spread(finals)
+    return f"spread {x:.3f}", x < 0.1
+
+
+@claim("D7", "IV.B", "At 10/s vibration lowers the peak stress and the steady flow stress.",
+       "For both friction cases at 10/s: peak and final stress of the vibrated run below those of "
+       "the unvibrated run.")
+def _d7(ev: Evidence) -> Measure:
+    ok = True
+    parts = []
+    for f in ("frictionless", "frictional"):
+        ev_u, s_u = _s(ev, f"r10-{f}-unvibrated")
+        ev_v, s_v = _s(ev, f"r10-{f}-vibrated")
+        pr = float(np.max(s_v) / np.max(s_u))
+        fr = cr.tail_mean(ev_v, s_v) / cr.tail_mean(ev_u, s_u)
+        parts.append(f"{f}: peak x{pr:.2f}, final x{fr:.2f}")
+        ok = ok and pr < 1 and fr < 1
+    return "; ".join(parts), ok
+
+
+@claim("D8", "IV.B", "At 100/s vibration makes stick-slip of the frictional layer die out after a "
+       "few short-lived cycles: sliding becomes stable.",
+       "r100-frictional-vibrated has no stress drop (after the first) in the second half of the "
+       "imposed strain.")
+def _d8(ev: Evidence) -> Measure:
+    e, s = _s(ev, "r100-frictional-vibrated")
+    n = len(cr.stick_slip_events(e, s, start=0.5 * float(e[-1])))
+    return f"{n} late events", n == 0
+
+
+@claim("D9", "IV.B", "At 100/s the stick-slip stress drops are smaller than at 10/s.",
+       "Both r10- and r100-frictional-unvibrated show stick-slip (>= 3 events) and the mean event "
+       "size at 100/s is below that at 10/s.")
+def _d9(ev: Evidence) -> Measure:
+    a = cr.stick_slip_events(*_s(ev, "r10-frictional-unvibrated"))
+    b = cr.stick_slip_events(*_s(ev, "r100-frictional-unvibrated"))
+    if len(a) < cr.MIN_EVENTS or len(b) < cr.MIN_EVENTS:
+        return f"not measurable: {len(a)} and {len(b)} events", False
+    ma, mb = float(np.mean(a)) / 1e6, float(np.mean(b)) / 1e6
+    return f"mean drop {ma:.3g} MPa at 10/s, {mb:.3g} MPa at 100/s", mb < ma
+
+
+# --- section IV.C: shear bands (Fig. 4) ----------------------------------------
+
+
+@claim("B1", "IV.C, V", "At 10/s strain localizes without vibration, for frictional and frictionless "
+       "grains, and the band persists.",
+       "Final localization fraction (share of plastic flow in a 0.1 L window around the peak, mean "
+       "over the last 20% of strain) at least 0.3 for both unvibrated 10/s runs.")
+def _b1(ev: Evidence) -> Measure:
+    v = [_tail_lf(ev, f"r10-{f}-unvibrated") for f in ("frictionless", "frictional")]
+    return f"fractions {_fmt(v, '.2f')}", min(v) >= cr.LOCALIZED
+
+
+@claim("B2", "IV.C, V", "At 10/s vibration prevents the shear band: the strain does not localize.",
+       "Localization fraction of both vibrated 10/s runs stays below 0.3 over the whole run.")
+def _b2(ev: Evidence) -> Measure:
+    v = [float(np.max(_lf(ev, f"r10-{f}-vibrated")[1])) for f in ("frictionless", "frictional")]
+    return f"maxima {_fmt(v, '.2f')}", max(v) < cr.LOCALIZED
+
+
+@claim("B3", "IV.C", "At 10/s the frictionless band keeps an approximately constant width.",
+       "Band width (FWHM of the plastic strain rate) of r10-frictionless-unvibrated for strains >= 1: "
+       "relative spread below 0.5, and the band is narrower than L/2.")
+def _b3(ev: Evidence) -> Measure:
+    r = ev.runs["r10-frictionless-unvibrated"]
+    e = r.series["strain"]
+    w = r.series["band_width"][e >= 1.0] / float(r.params["thickness"])
+    x = cr.relative_spread(w)
+    return f"spread {x:.2f}, mean width {np.mean(w):.3f} L", x < 0.5 and float(np.max(w)) < 0.5
+
+
+@claim("B4", "IV.C", "At 100/s a well localized band forms only without vibration; with vibration "
+       "the degree of localization is reduced.",
+       "At 100/s the final localization fraction is at least 0.3 for both unvibrated runs, and each "
+       "vibrated run's is below its unvibrated counterpart's.")
+def _b4(ev: Evidence) -> Measure:
+    u = [_tail_lf(ev, f"r100-{f}-unvibrated") for f in ("frictionless", "frictional")]
+    v = [_tail_lf(ev, f"r100-{f}-vibrated") for f in ("frictionless", "frictional")]
+    ok = min(u) >= cr.LOCALIZED and all(b < a for a, b in zip(u, v, strict=True))
+    return f"unvibrated {_fmt(u, '.2f')}; vibrated {_fmt(v, '.2f')}", ok
+
+
+@claim("B5", "IV.B, IV.C", "A higher imposed strain rate gives a broader shear band.",
+       "Final band width (FWHM, mean over the last 20% of strain) of the frictionless unvibrated "
+       "runs strictly increases over 10, 100, 1000/s.")
+def _b5(ev: Evidence) -> Measure:
+    w = []
+    for rate in (10, 100, 1000):
+        r = ev.runs[f"r{rate}-frictionless-unvibrated"]
+        w.append(cr.tail_mean(r.series["strain"], r.series["band_width"]) / float(r.params["thickness"]))
+    return f"widths {_fmt(w, '.3f')} L", cr.is_increasing(w)
+
+
+@claim("B6", "IV.C, V", "At 1000/s all cases localize to some degree (mechanical noise dominates).",
+       "Final localization fraction of each 1000/s run at least 0.15 (1.5 times uniform flow).")
+def _b6(ev: Evidence) -> Measure:
+    v = [_tail_lf(ev, n) for n in ev.runs if n.startswith("r1000-")]
+    return f"fractions {_fmt(v, '.2f')}", min(v) >= 0.15
+
+
+@claim("B7", "IV.C", "At 100/s the frictionless vibrated layer's initial localization spreads out: "
+       "max - min compactivity is only 0.02 at strain 1.",
+       "max_y chi - min_y chi of r100-frictionless-vibrated at strain 1.0 at most 0.04.")
+def _b7(ev: Evidence) -> Measure:
+    r = ev.runs["r100-frictionless-vibrated"]
+    i = int(np.argmin(np.abs(r.series["strain"] - 1.0)))
+    d = float(np.ptp(r.chi[i]))
+    return f"chi range {d:.3f}", d <= 0.04
+
+
+@claim("B8", "IV.B, IV.C", "At 1000/s vibration raises the compactivity outside the shear band.",
+       "For both friction cases at 1000/s, final mean chi over |y| > 0.3 L is higher with vibration.")
+def _b8(ev: Evidence) -> Measure:
+    out = []
+    for f in ("frictionless", "frictional"):
+        vals = []
+        for v in ("unvibrated", "vibrated"):
+            r = ev.runs[f"r1000-{f}-{v}"]
+            edge = np.abs(r.y) > 0.3 * float(r.params["thickness"])
+            vals.append(float(np.mean(r.chi[-1][edge])))
+        out.append(vals)
+    return "; ".join(f"{a:.4f} -> {b:.4f}" for a, b in out), all(b > a for a, b in out)
+
+
+@claim("V1", "V", "At intermediate rates vibration allows a band at low strain but delocalizes slip "
+       "at larger strains.",
+       "For both vibrated 100/s runs: localization fraction reaches at least 0.3 for strains <= 1 "
+       "and its final value is below 0.2.")
+def _v1(ev: Evidence) -> Measure:
+    parts, ok = [], True
+    for f in ("frictionless", "frictional"):
+        e, lf = _lf(ev, f"r100-{f}-vibrated")
+        early = float(np.max(lf[e <= 1.0]))
+        late = cr.tail_mean(e, lf)
+        parts.append(f"{f}: early max {early:.2f}, final {late:.2f}")
+        ok = ok and early >= cr.LOCALIZED and late < cr.DELOCALIZED
+    return "; ".join(parts), ok
+
+
+# --- section IV.D: intermittent vibrations (Figs. 5 and 6) -----------------------
+
+
+def _dev_from_ref(ev: Evidence, name: str) -> float:
+    e, s = _s(ev, name)
+    er, sr = _s(ev, REF_IV)
+    n = min(e.size, er.size)
+    return cr.max_relative_deviation(e[:n], s[:n], sr[:n])
+
+
+@claim("I1", "IV.D", "Low-intensity vibration (rho* = 5e-6) has very little effect on the shear "
+       "response, whatever its duration.",
+       "For the three low-intensity runs, max |s - s_ref| / max s_ref below 0.05, with s_ref the "
+       "unperturbed r100-frictional-unvibrated run.")
+def _i1(ev: Evidence) -> Measure:
+    d = [_dev_from_ref(ev, f"iv-low-{x}") for x in DURATIONS]
+    return f"deviations {_fmt(d, '.3f')}", max(d) < 0.05
+
+
+@claim("I2", "IV.D", "Under low-intensity vibration the stick-slip pattern does not change during or "
+       "after the episode.",
+       "The reference run has stick-slip (>= 3 events) and each low-intensity run has the same number "
+       "of events as the reference within max(1, 20%).")
+def _i2(ev: Evidence) -> Measure:
+    nref = len(cr.stick_slip_events(*_s(ev, REF_IV)))
+    n = [len(cr.stick_slip_events(*_s(ev, f"iv-low-{x}"))) for x in DURATIONS]
+    ok = nref >= cr.MIN_EVENTS and all(abs(k - nref) <= max(1, 0.2 * nref) for k in n)
+    return f"reference {nref} events; runs {n}", ok
+
+
+@claim("I3", "IV.D", "Medium-intensity vibration (5e-4) leaves no lasting change: after it stops the "
+       "original response is recovered, for all durations.",
+       "For the three medium-intensity runs, final stress within 5% and final localization fraction "
+       "within 0.1 of the reference run's.")
+def _i3(ev: Evidence) -> Measure:
+    er, sr = _s(ev, REF_IV)
+    ref_s, ref_lf = cr.tail_mean(er, sr), _tail_lf(ev, REF_IV)
+    ds, dl = [], []
+    for x in DURATIONS:
+        e, s = _s(ev, f"iv-medium-{x}")
+        ds.append(abs(cr.tail_mean(e, s) / ref_s - 1.0))
+        dl.append(abs(_tail_lf(ev, f"iv-medium-{x}") - ref_lf))
+    return f"stress dev {_fmt(ds, '.3f')}; fraction dev {_fmt(dl, '.2f')}", max(ds) < 0.05 and max(dl) < 0.1
+
+
+@claim("I4", "IV.D", "After medium-intensity vibration of medium or long duration is removed, "
+       "stick-slip continues.",
+       "iv-medium-medium and iv-medium-long each have >= 3 stress drops with peaks after the end of "
+       "the episode, not counting the first (the reloading peak).")
+def _i4(ev: Evidence) -> Measure:
+    n = [_post_events(ev, f"iv-medium-{x}", x) for x in ("medium", "long")]
+    return f"post-episode events {n}", min(n) >= cr.MIN_EVENTS
+
+
+@claim("I5", "IV.D", "During medium-intensity vibration of medium duration the stress drop per slip "
+       "event increases.",
+       "Mean stress-drop size during the episode of iv-medium-medium larger than the reference run's "
+       "in the same strain window (both with >= 1 event there).")
+def _i5(ev: Evidence) -> Measure:
+    lo, hi = IV_START_STRAIN, _episode_end("medium")
+    a = cr.stick_slip_events(*_s(ev, "iv-medium-medium"), start=lo, end=hi)
+    b = cr.stick_slip_events(*_s(ev, REF_IV), start=lo, end=hi)
+    if not a or not b:
+        return f"not measurable: {len(a)} and {len(b)} events in the window", False
+    ma, mb = float(np.mean(a)), float(np.mean(b))
+    return f"mean drop {ma / 1e6:.3g} vs {mb / 1e6:.3g} MPa", ma > mb
+
+
+@claim("I6", "IV.D", "High-intensity vibration (5e-2) causes an almost complete stress drop, even "
+       "when applied only briefly.",
+       "For the three high-intensity runs, the minimum stress between the episode's start and 0.2 "
+       "after its end is below 20% of the stress at its start.")
+def _i6(ev: Evidence) -> Measure:
+    r = []
+    for x in DURATIONS:
+        e, s = _s(ev, f"iv-high-{x}")
+        low = cr.window_min(e, s, IV_START_STRAIN, _episode_end(x) + 0.2)
+        r.append(low / cr.value_at(e, s, IV_START_STRAIN))
+    return f"min / start {_fmt(r, '.2f')}", max(r) < 0.2
+
+
+@claim("I7", "IV.D", "Under high-intensity vibration the shear band almost completely disappears.",
+       "Localization fraction at the end of the episode below 0.2 for iv-high-medium and iv-high-long.")
+def _i7(ev: Evidence) -> Measure:
+    v = [cr.value_at(*_lf(ev, f"iv-high-{x}"), _episode_end(x)) for x in ("medium", "long")]
+    return f"fractions {_fmt(v, '.2f')}", max(v) < cr.DELOCALIZED
+
+
+@claim("I8", "IV.D, V", "Long high-intensity vibration brings a lasting change: the band does not "
+       "return, stick-slip is eliminated, the original response is not recovered.",
+       "Reference run localized (final fraction >= 0.3); iv-high-long final fraction below 0.2 and "
+       "fewer than 3 stress drops after the episode (not counting the reloading peak's).")
+def _i8(ev: Evidence) -> Measure:
+    ref = _tail_lf(ev, REF_IV)
+    lf = _tail_lf(ev, "iv-high-long")
+    n = _post_events(ev, "iv-high-long", "long")
+    ok = ref >= cr.LOCALIZED and lf < cr.DELOCALIZED and n < cr.MIN_EVENTS
+    return f"reference {ref:.2f}, run {lf:.2f}, {n} events after", ok
+
+
+@claim("I9", "IV.D", "After short or medium high-intensity vibration the residual heterogeneity grows "
+       "into a new band.",
+       "Final localization fraction of iv-high-short and iv-high-medium at least 0.3.")
+def _i9(ev: Evidence) -> Measure:
+    v = [_tail_lf(ev, f"iv-high-{x}") for x in ("short", "medium")]
+    return f"fractions {_fmt(v, '.2f')}", min(v) >= cr.LOCALIZED
+
+
+@claim("I10", "IV.D, V", "After short high-intensity vibration stick-slip resumes once the layer has "
+       "reloaded; the longer the vibration, the less likely stick-slip re-emerges.",
+       "iv-high-short has >= 3 stress drops after the episode (not counting the reloading peak's), "
+       "and the post-episode event counts do not increase from short to medium to long and are "
+       "fewer for long than for short.")
+def _i10(ev: Evidence) -> Measure:
+    n = [_post_events(ev, f"iv-high-{x}", x) for x in DURATIONS]
+    ok = n[0] >= cr.MIN_EVENTS and n[0] >= n[1] >= n[2] and n[2] < n[0]
+    return f"post-episode events {n}", ok
+
+
+# --- evaluation ------------------------------------------------------------------
+
+
+def evaluate(ev: Evidence) -> list[Verdict]:
+    """Every claim's verdict for one preset's evidence."""
+    out = []
+    for c in CLAIMS:
+        try:
+            value, passed = c.evaluate(ev)
+            out.append(Verdict(c.key, value, bool(passed)))
+        except (LookupError, ValueError) as exc:
+            out.append(Verdict(c.key, f"not evaluable: {exc}", None))
+    return out
+
+
+def verdict_text(v: Verdict) -> str:
+    """PASS, FAIL or N/A."""
+    return "N/A" if v.passed is None else ("PASS" if v.passed else "FAIL")
+
+
+def markdown(verdicts: dict[str, list[Verdict]], header: str = "") -> str:
+    """The claims table: one section per claim, one row per preset."""
+    labels = list(verdicts)
+    lines = ["# Claims of the paper, checked", ""]
+    if header:
+        lines += [header, ""]
+    lines += ["## Summary", "", "| claim | section | " + " | ".join(labels) + " |",
+              "|---|---|" + "---|" * len(labels)]
+    by_label = {lab: {v.key: v for v in vs} for lab, vs in verdicts.items()}
+    for c in CLAIMS:
+        cells = [verdict_text(by_label[lab][c.key]) for lab in labels]
+        lines.append(f"| {c.key} | {c.section} | " + " | ".join(cells) + " |")
+    totals = [sum(1 for v in verdicts[lab] if v.passed) for lab in labels]
+    lines.append("| **passed** | | " + " | ".join(f"**{t} / {len(CLAIMS)}**" for t in totals) + " |")
+    lines.append("")
+    for c in CLAIMS:
+        lines += [f"## {c.key} (section {c.section})", "", f"**Paper:** {c.statement}", "",
+                  f"**Criterion:** {c.criterion}", "", "| preset | measured | verdict |", "|---|---|---|"]
+        for lab in labels:
+            v = by_label[lab][c.key]
+            lines.append(f"| `{lab}` | {v.value} | {verdict_text(v)} |")
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,179 @@
+"""Measurable criteria: pure functions over run series and steady-state curves.
+
+Every verdict of the claims table is computed by these functions, so that
+anyone can recompute it from the CSV files the report writes.  They know
+nothing about the model: they take arrays and return numbers or booleans, and
+are unit-tested on synthetic series.
+
+Thresholds are module constants, stated once and quoted by the claims table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from stz_core.diagnostics import DROP_THRESHOLD, stress_drops
+
+#: Final values are averaged over this last fraction of the imposed strain.
+TAIL_FRACTION = 0.2
+#: A run "localizes" when its localization fraction (share of plastic flow in a
+#: window of width w = 0.1 L around the peak) is at least this, i.e. three
+#: times the uniform-flow value w/L.
+LOCALIZED = 0.3
+#: A run is "delocalized" (no band) when the fraction is below this: twice the
+#: uniform value, well under :data:`LOCALIZED`.
+DELOCALIZED = 0.2
+#: Stick-slip means at least this many stress drops after the first
+#: (post-yield) drop, each larger than DROP_THRESHOLD of the peak stress.
+MIN_EVENTS = 3
+
+
+def tail_mean(strain: np.ndarray, values: np.ndarray, fraction: float = TAIL_FRACTION) -> float:
+    """Mean of ``values`` over the last ``fraction`` of the strain range."""
+    e = np.asarray(strain, dtype=float)
+    v = np.asarray(values, dtype=float)
+    if e.size == 0 or e.size != v.size:
+        raise ValueError("tail_mean: strain and values must be equally long and not empty")
+    start = e[-1] - fraction * (e[-1] - e[0])
+    return float(np.mean(v[e >= start]))
+
+
+def window_mean(strain: np.ndarray, values: np.ndarray, lo: float, hi: float) -> float:
+    """Mean of ``values`` for ``lo <= strain <= hi`` (NaN if no sample lies there)."""
+    e = np.asarray(strain, dtype=float)
+    v = np.asarray(values, dtype=float)
+    sel = (e >= lo) & (e <= hi)
+    return float(np.mean(v[sel])) if sel.any() else float("nan")
+
+
+def window_min(strain: np.ndarray, values: np.ndarray, lo: float, hi: float) -> float:
+    """Smallest of ``values`` for ``lo <= strain <= hi`` (NaN if none)."""
+    e = np.asarray(strain, dtype=float)
+    v = np.asarray(values, dtype=float)
+    sel = (e >= lo) & (e <= hi)
+    return float(np.min(v[sel])) if sel.any() else float("nan")
+
+
+def value_at(strain: np.ndarray, values: np.ndarray, at: float) -> float:
+    """``values`` linearly interpolated at imposed strain ``at``."""
+    return float(np.interp(at, np.asarray(strain, dtype=float), np.asarray(values, dtype=float)))
+
+
+def softening(strain: np.ndarray, stress: np.ndarray) -> float:
+    """Relative post-peak softening (peak - final) / peak, with the final stress
+    the tail mean: 0 for a monotonic curve, near 1 for a complete drop."""
+    s = np.asarray(stress, dtype=float)
+    peak = float(np.max(s))
+    if peak <= 0.0:
+        return 0.0
+    return (peak - tail_mean(strain, s)) / peak
+
+
+def stick_slip_events(
+    strain: np.ndarray,
+    stress: np.ndarray,
+    start: float | None = None,
+    end: float | None = None,
+    rel_threshold: float = DROP_THRESHOLD,
+) -> list[float]:
+    """Sizes of the stick-slip stress drops (same unit as ``stress``).
+
+    Drops are those of :func:`stz_core.diagnostics.stress_drops` with the
+    threshold ``rel_threshold`` times the peak stress (the core's hysteresis),
+    excluding the first drop of the run (the post-yield softening, not a
+    slip event).  With ``start``/``end`` only drops whose peak lies in that
+    strain window are kept.
+    """
+    e = np.asarray(strain, dtype=float)
+    s = np.asarray(stress, dtype=float)
+    peak = float(np.max(np.abs(s))) if s.size else 0.0
+    drops = stress_drops(e, s, rel_threshold * max(peak, 1e-300))[1:]
+    lo = -np.inf if start is None else start
+    hi = np.inf if end is None else end
+    return [d.size for d in drops if lo <= d.strain_peak <= hi]
+
+
+def has_stick_slip(strain: np.ndarray, stress: np.ndarray, start: float | None = None,
+                   end: float | None = None) -> bool:
+    """At least :data:`MIN_EVENTS` stick-slip drops in the window."""
+    return len(stick_slip_events(strain, stress, start, end)) >= MIN_EVENTS
+
+
+def relative_spread(values: Sequence[float]) -> float:
+    """(max - min) / mean of positive values: 0 when they coincide."""
+    v = np.asarray(values, dtype=float)
+    m = float(np.mean(v))
+    if m <= 0.0:
+        raise ValueError("relative_spread: values must have a positive mean")
+    return float((v.max() - v.min()) / m)
+
+
+def max_relative_deviation(strain: np.ndarray, a: np.ndarray, b: np.ndarray,
+                           start: float = -np.inf) -> float:
+    """max |a - b| / max |b| over samples with strain >= start (same strain grid)."""
+    e = np.asarray(strain, dtype=float)
+    x = np.asarray(a, dtype=float)
+    y = np.asarray(b, dtype=float)
+    if x.shape != y.shape or x.shape != e.shape:
+        raise ValueError("max_relative_deviation: the series must share one strain grid")
+    sel = e >= start
+    scale = float(np.max(np.abs(y[sel])))
+    return float(np.max(np.abs(x[sel] - y[sel])) / scale) if scale > 0 else 0.0
+
+
+def is_increasing(values: Sequence[float]) -> bool:
+    """Strictly increasing sequence."""
+    v = np.asarray(values, dtype=float)
+    return bool(np.all(np.diff(v) > 0.0))
+
+
+def weakening_intervals(rates: np.ndarray, mu: np.ndarray) -> list[tuple[float, float]]:
+    """Rate intervals [g1, g2] over which mu_ss strictly decreases with rate
+    (the curve is sorted by rate first; consecutive decreasing steps merge)."""
+    g = np.asarray(rates, dtype=float)
+    m = np.asarray(mu, dtype=float)
+    order = np.argsort(g)
+    g, m = g[order], m[order]
+    out: list[tuple[float, float]] = []
+    start: int | None = None
+    for i in range(1, g.size):
+        if m[i] < m[i - 1]:
+            if start is None:
+                start = i - 1
+        elif start is not None:
+            out.append((float(g[start]), float(g[i - 1])))
+            start = None
+    if start is not None:
+        out.append((float(g[start]), float(g[-1])))
+    return out
+
+
+def main_weakening_interval(rates: np.ndarray, mu: np.ndarray) -> tuple[float, float] | None:
+    """The weakening interval with the largest relative drop of mu (or None)."""
+    g = np.asarray(rates, dtype=float)
+    m = np.asarray(mu, dtype=float)
+    best, best_drop = None, 0.0
+    for lo, hi in weakening_intervals(g, m):
+        drop = float(np.interp(lo, g, m) - np.interp(hi, g, m)) / float(np.interp(lo, g, m))
+        if drop > best_drop:
+            best, best_drop = (lo, hi), drop
+    return best
+
+
+def decades_overlap(a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Overlap of two rate intervals, in decades (0 when disjoint)."""
+    lo = max(a[0], b[0])
+    hi = min(a[1], b[1])
+    return float(np.log10(hi / lo)) if hi > lo else 0.0
+
+
+def log_slope(rates: np.ndarray, mu: np.ndarray, lo: float, hi: float) -> float:
+    """d mu / d log10(rate) between two rates (linear interpolation in log rate)."""
+    lg = np.log10(np.asarray(rates, dtype=float))
+    m = np.asarray(mu, dtype=float)
+    order = np.argsort(lg)
+    a = float(np.interp(np.log10(lo), lg[order], m[order]))
+    b = float(np.interp(np.log10(hi), lg[order], m[order]))
+    return (b - a) / (np.log10(hi) - np.log10(lo))

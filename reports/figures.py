@@ -1,0 +1,279 @@
+"""The report's figures, each written as PNG and SVG with the plotted data as CSV.
+
+Every figure function takes one preset's :class:`reports.runs.Evidence` and a
+folder, draws with :mod:`stz_core.plotting` (one style, deterministic
+metadata), writes ``NAME.png``, ``NAME.svg`` and ``NAME.csv`` (exactly the
+numbers drawn) and returns a :class:`FigureInfo` with the caption.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stz_core import plotting
+from stz_core.scenarios import IV_DURATIONS, IV_INTENSITIES, IV_START_STRAIN, STEADY_PRESSURE
+from stz_core.steady import CASES, as_rows
+
+from .runs import CONVERGENCE, IV, RATES, Evidence
+
+FORMATS = ("png", "svg")
+#: Compactivity maps are drawn (and stored) on at most this many strain rows
+#: and y columns, to keep the report a few MB.
+MAP_ROWS = 101
+MAP_COLUMNS = 80
+#: Significant digits of the compactivity maps' CSV (chi is O(0.1-1)).
+MAP_DIGITS = 4
+
+
+@dataclass(frozen=True)
+class FigureInfo:
+    """A written figure: its base name (files NAME.png/.svg/.csv) and caption."""
+
+    name: str
+    title: str
+    caption: str
+
+
+def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence[object]], digits: int = 6) -> None:
+    """CSV with floats to ``digits`` significant digits (compact and reproducible)."""
+    spec = f".{digits}g"
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        for r in rows:
+            w.writerow([format(float(v), spec) if isinstance(v, float | np.floating) else v for v in r])
+
+
+def _save(fig, folder: Path, name: str) -> None:
+    for fmt in FORMATS:
+        plotting.save(fig, folder / f"{name}.{fmt}")
+
+
+def _grid_text(ev: Evidence) -> str:
+    r = next(iter(ev.runs.values()))
+    return (f"preset `{ev.preset}`, {int(r.params['n_cells'])} cells across L = "
+            f"{float(r.params['thickness']) * 100:g} cm")
+
+
+def _label(case: str) -> str:
+    return case.replace("-", ", ")
+
+
+def steady(ev: Evidence, folder: Path) -> FigureInfo:
+    """Fig. 2: homogeneous steady chi and mu against strain rate, four cases."""
+    rows = as_rows(ev.steady)
+    plotting.steady_figure(folder / "fig2-steady.png", rows, f"steady states, preset {ev.preset}")
+    plotting.steady_figure(folder / "fig2-steady.svg", rows, f"steady states, preset {ev.preset}")
+    write_table(folder / "fig2-steady.csv", ["case", "strain_rate", "chi", "mu"],
+                [[r["case"], r["strain_rate"], r["chi"], r["mu"]] for r in rows])
+    g = [float(r["strain_rate"]) for r in rows]
+    return FigureInfo("fig2-steady", "Fig. 2: steady states",
+                      f"Homogeneous steady compactivity chi_ss and stress ratio mu_ss against imposed "
+                      f"strain rate ({min(g):g} to {max(g):g}/s), p = {STEADY_PRESSURE / 1e6:g} MPa, "
+                      f"preset `{ev.preset}`, four cases (friction xi0 = 0 or the preset's value, "
+                      f"vibration rho = 0 or the preset's value); every root is shown.")
+
+
+def _fig3_grid(ev: Evidence, series: str,
+               scale: float = 1.0) -> tuple[np.ndarray, list[str], list[np.ndarray]]:
+    names = [f"r{rate}-{case}" for rate in RATES for case in CASES]
+    strain = ev.runs[names[0]].series["strain"]
+    return strain, names, [ev.runs[n].series[series] / scale for n in names]
+
+
+def stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
+    """Fig. 3: stress against strain at 10, 100, 1000/s, four cases each."""
+    strain, names, cols = _fig3_grid(ev, "shear_stress", 1e6)
+    fig = plotting.new_figure(10.0, 3.4)
+    axes = fig.subplots(1, 3, sharey=True)
+    for ax, rate in zip(axes, RATES, strict=True):
+        for n, c in zip(names, cols, strict=True):
+            if n.startswith(f"r{rate}-"):
+                case = n.split("-", 1)[1]
+                ax.plot(strain, c, color=plotting.CASE_COLOURS[case], label=_label(case))
+        ax.set_title(f"{rate}/s")
+        ax.set_xlabel("imposed shear strain")
+    axes[0].set_ylabel("shear stress (MPa)")
+    axes[0].legend(fontsize=7)
+    _save(fig, folder, "fig3-stress-strain")
+    write_table(folder / "fig3-stress-strain.csv", ["strain", *[f"{n}_MPa" for n in names]],
+                np.column_stack([strain, *cols]).tolist())
+    return FigureInfo("fig3-stress-strain", "Fig. 3: stress-strain",
+                      f"Shear stress against imposed strain at 10, 100 and 1000/s, p = 40 MPa "
+                      f"(Table I), four cases each; {_grid_text(ev)}, to strain {strain[-1]:g}.")
+
+
+def localization(ev: Evidence, folder: Path) -> FigureInfo:
+    """Localization fraction against strain for the twelve runs."""
+    strain, names, cols = _fig3_grid(ev, "localization_fraction")
+    fig = plotting.new_figure(10.0, 3.4)
+    axes = fig.subplots(1, 3, sharey=True)
+    for ax, rate in zip(axes, RATES, strict=True):
+        for n, c in zip(names, cols, strict=True):
+            if n.startswith(f"r{rate}-"):
+                case = n.split("-", 1)[1]
+                ax.plot(strain, c, color=plotting.CASE_COLOURS[case], label=_label(case))
+        ax.set_title(f"{rate}/s")
+        ax.set_xlabel("imposed shear strain")
+        ax.set_ylim(0.0, 1.05)
+    axes[0].set_ylabel("localization fraction")
+    axes[0].legend(fontsize=7)
+    _save(fig, folder, "localization")
+    write_table(folder / "localization.csv", ["strain", *names], np.column_stack([strain, *cols]).tolist())
+    w = float(next(iter(ev.runs.values())).params["band_window"])
+    return FigureInfo("localization", "Localization fraction",
+                      f"Share of the plastic flow carried by a window of width {w:g} L centred on the "
+                      f"peak of the plastic strain rate (uniform flow: {w:g}), for the twelve runs of "
+                      f"Fig. 3; {_grid_text(ev)}.")
+
+
+def _subsample(n: int, limit: int) -> np.ndarray:
+    step = max(1, int(np.ceil((n - 1) / (limit - 1)))) if n > limit else 1
+    idx = np.arange(0, n, step)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    return idx
+
+
+def _maps(ev: Evidence, folder: Path, name: str, layout: list[list[str]], titles: list[list[str]]) -> None:
+    runs = [[ev.runs[n] for n in row] for row in layout]
+    flat = [r for row in runs for r in row]
+    lo = min(float(r.chi.min()) for r in flat)
+    hi = max(float(r.chi.max()) for r in flat)
+    nrow, ncol = len(layout), len(layout[0])
+    fig = plotting.new_figure(3.0 * ncol + 0.8, 2.3 * nrow)
+    axes = np.atleast_2d(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False))
+    table: list[list[object]] = []
+    mesh = None
+    for i in range(nrow):
+        for j in range(ncol):
+            r = runs[i][j]
+            L = float(r.params["thickness"])
+            rows = _subsample(r.chi.shape[0], MAP_ROWS)
+            cols = _subsample(r.chi.shape[1], MAP_COLUMNS)
+            strain = r.series["strain"][rows]
+            yl = r.y[cols] / L
+            chi = np.array([[float(format(x, f".{MAP_DIGITS}g")) for x in row]
+                            for row in r.chi[np.ix_(rows, cols)]])  # drawn as stored
+            ax = axes[i, j]
+            mesh = ax.pcolormesh(yl, strain, chi, shading="nearest", cmap="viridis",
+                                 vmin=lo, vmax=hi, rasterized=True)
+            ax.set_title(titles[i][j], fontsize=8)
+            if i == nrow - 1:
+                ax.set_xlabel("y / L")
+            if j == 0:
+                ax.set_ylabel("imposed strain")
+            for k, e in enumerate(strain):
+                table.append([layout[i][j], e, *chi[k]])
+            header_y = yl
+    fig.colorbar(mesh, ax=axes, label="compactivity chi", shrink=0.8)
+    _save(fig, folder, name)
+    write_table(folder / f"{name}.csv", ["scenario", "strain", *[f"y/L={v:.4f}" for v in header_y]], table,
+                digits=MAP_DIGITS)
+
+
+def compactivity(ev: Evidence, folder: Path) -> FigureInfo:
+    """Fig. 4: the twelve compactivity maps (rows: cases, columns: rates)."""
+    layout = [[f"r{rate}-{case}" for rate in RATES] for case in CASES]
+    titles = [[f"{rate}/s, {_label(case)}" for rate in RATES] for case in CASES]
+    _maps(ev, folder, "fig4-compactivity", layout, titles)
+    return FigureInfo("fig4-compactivity", "Fig. 4: compactivity maps",
+                      f"Compactivity chi over y / L (horizontal) and imposed strain (vertical); columns "
+                      f"10, 100, 1000/s, rows frictionless unvibrated, frictionless vibrated, frictional "
+                      f"unvibrated, frictional vibrated; {_grid_text(ev)}; one colour scale for all "
+                      f"panels (drawn on at most {MAP_ROWS} strains x {MAP_COLUMNS} cells).")
+
+
+def _iv_layout() -> tuple[list[list[str]], list[list[str]]]:
+    levels, durations = list(IV_INTENSITIES), list(IV_DURATIONS)
+    layout = [[f"iv-{lv}-{d}" for lv in levels] for d in durations]
+    titles = [[f"rho* {IV_INTENSITIES[lv]:g}, {d}" for lv in levels] for d in durations]
+    return layout, titles
+
+
+def iv_stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
+    """Fig. 5: intermittent vibration stress-strain, one panel per intensity."""
+    ref = ev.runs["r100-frictional-unvibrated"]
+    strain = ev.runs[IV[0]].series["strain"]
+    n = strain.size
+    ref_stress = ref.series["shear_stress"][:n] / 1e6
+    fig = plotting.new_figure(10.0, 3.4)
+    axes = fig.subplots(1, 3, sharey=True)
+    header, cols = ["strain", "reference_MPa"], [strain, ref_stress]
+    shades = {"short": "#1f77b4", "medium": "#2ca02c", "long": "#d62728"}
+    for ax, (level, rho) in zip(axes, IV_INTENSITIES.items(), strict=True):
+        ax.plot(strain, ref_stress, color="0.6", lw=0.8, label="no vibration")
+        for d, dur in IV_DURATIONS.items():
+            s = ev.runs[f"iv-{level}-{d}"].series["shear_stress"] / 1e6
+            ax.plot(strain, s, color=shades[d], label=f"{d} ({IV_START_STRAIN:g}-{IV_START_STRAIN + dur:g})")
+            header.append(f"iv-{level}-{d}_MPa")
+            cols.append(s)
+        ax.set_title(f"rho* = {rho:g}")
+        ax.set_xlabel("imposed shear strain")
+    axes[0].set_ylabel("shear stress (MPa)")
+    axes[0].legend(fontsize=7)
+    _save(fig, folder, "fig5-iv-stress-strain")
+    write_table(folder / "fig5-iv-stress-strain.csv", header, np.column_stack(cols).tolist())
+    return FigureInfo("fig5-iv-stress-strain", "Fig. 5: intermittent vibrations, stress-strain",
+                      f"Frictional layer at 100/s, unvibrated except for one episode from strain "
+                      f"{IV_START_STRAIN:g} (short, medium, long: "
+                      f"{', '.join(f'{v:g}' for v in IV_DURATIONS.values())} in strain, linear ramps) at "
+                      f"rho* = {', '.join(f'{v:g}' for v in IV_INTENSITIES.values())}; grey: the same "
+                      f"layer without vibration; {_grid_text(ev)}.")
+
+
+def iv_compactivity(ev: Evidence, folder: Path) -> FigureInfo:
+    """Fig. 6: compactivity maps of the nine intermittent-vibration runs."""
+    layout, titles = _iv_layout()
+    _maps(ev, folder, "fig6-iv-compactivity", layout, titles)
+    return FigureInfo("fig6-iv-compactivity", "Fig. 6: intermittent vibrations, compactivity",
+                      f"Compactivity maps of the nine runs of Fig. 5: columns rho* = "
+                      f"{', '.join(f'{v:g}' for v in IV_INTENSITIES.values())}, rows short, medium, long "
+                      f"episodes; {_grid_text(ev)}.")
+
+
+def convergence(ev: Evidence, folder: Path) -> FigureInfo:
+    """Grid convergence: stress and localization at N/2, N and 2N cells."""
+    cells = ev.resolution.convergence_cells
+    fig = plotting.new_figure(9.0, 6.0)
+    axes = fig.subplots(2, len(CONVERGENCE), squeeze=False)
+    header, cols = ["strain"], []
+    strain = None
+    for j, name in enumerate(CONVERGENCE):
+        for k, n in enumerate(cells):
+            r = ev.convergence[(name, n)]
+            strain = r.series["strain"] if strain is None else strain
+            m = min(strain.size, r.series["strain"].size)
+            s = r.series["shear_stress"][:m] / 1e6
+            lf = r.series["localization_fraction"][:m]
+            tone = ["#9ecae1", "#3182bd", "#08306b"][k]
+            axes[0, j].plot(strain[:m], s, color=tone, label=f"{n} cells")
+            axes[1, j].plot(strain[:m], lf, color=tone, label=f"{n} cells")
+            header += [f"{name}_N{n}_stress_MPa", f"{name}_N{n}_localization"]
+            cols += [s, lf]
+        axes[0, j].set_title(name)
+        axes[0, j].set_ylabel("shear stress (MPa)")
+        axes[1, j].set_ylabel("localization fraction")
+        axes[1, j].set_xlabel("imposed shear strain")
+        axes[1, j].set_ylim(0.0, 1.05)
+        axes[0, j].legend(fontsize=7)
+    m = min(c.size for c in cols)
+    _save(fig, folder, "convergence")
+    table = np.column_stack([strain[:m], *[c[:m] for c in cols]]).tolist()
+    write_table(folder / "convergence.csv", header, table)
+    return FigureInfo("convergence", "Grid convergence",
+                      f"Stress and localization fraction of {', '.join(CONVERGENCE)} on {cells[0]}, "
+                      f"{cells[1]} and {cells[2]} cells, preset `{ev.preset}`.")
+
+
+ALL = (steady, stress_strain, compactivity, iv_stress_strain, iv_compactivity, localization, convergence)
+
+
+def write_all(ev: Evidence, folder: Path) -> list[FigureInfo]:
+    """Every figure of one preset into ``folder`` (which must exist)."""
+    return [f(ev, folder) for f in ALL]

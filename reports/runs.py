@@ -1,0 +1,165 @@
+"""The runs a report needs, computed in parallel through the sweep engine.
+
+One :class:`Evidence` per preset: the twelve Fig. 3/4 runs, the nine
+intermittent-vibration runs, a grid-convergence series and the Fig. 2 steady
+states.  Runs go through :func:`stz_core.sweep.compute_point` on a process pool
+(pure computation; results travel back to this process).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stz_core.registry import REGISTRY
+from stz_core.run import RunResult
+from stz_core.scenarios import SCENARIOS
+from stz_core.steady import CASES, SteadyState, default_rates, steady_curves, steady_params
+from stz_core.sweep import compute_point
+
+RATES = (10, 100, 1000)
+FIG3 = tuple(f"r{rate}-{case}" for rate in RATES for case in CASES)
+IV = tuple(name for name in SCENARIOS if name.startswith("iv-"))
+#: Scenarios of the grid-convergence study: a band without friction and the
+#: frictional run in which stick-slip is looked for.
+CONVERGENCE = ("r10-frictionless-unvibrated", "r100-frictional-unvibrated")
+#: Worker processes: the machine is shared, so two at most unless told.
+DEFAULT_WORKERS = 2
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Grid and strain settings of a report: full or quick."""
+
+    name: str
+    n_cells: int
+    strain_end: float | None  # None: each scenario's own
+    convergence_cells: tuple[int, int, int]
+
+    def overrides(self) -> dict[str, float | int]:
+        """Overrides every run of the report gets."""
+        out: dict[str, float | int] = {"n_cells": self.n_cells}
+        if self.strain_end is not None:
+            out["strain_end"] = self.strain_end
+        return out
+
+
+def full_resolution() -> Resolution:
+    """The registry's grid (N) and the scenarios' strains; convergence N/2, N, 2N."""
+    n = int(REGISTRY["n_cells"].default)
+    return Resolution("full", n, None, (n // 2, n, 2 * n))
+
+
+def quick_resolution() -> Resolution:
+    """Coarse grid and short strains, for CI: 40 cells to strain 4 (the long
+    vibration episode of the intermittent runs ends at strain 3.5)."""
+    return Resolution("quick", 40, 4.0, (20, 40, 80))
+
+
+@dataclass
+class Evidence:
+    """Everything the figures and the claims of one preset are computed from."""
+
+    preset: str
+    resolution: Resolution
+    runs: dict[str, RunResult]
+    convergence: dict[tuple[str, int], RunResult]
+    steady: list[SteadyState]
+    extra_overrides: dict[str, object] = field(default_factory=dict)
+    #: The resolved parameters of the steady states (the preset at the Fig. 2 pressure).
+    steady_parameters: dict[str, object] = field(default_factory=dict)
+
+    def steady_curve(self, case: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rates, chi, mu) of one case, one root per rate: the lowest-chi root
+        where several exist (the curves of the paper's Fig. 2 are single-valued)."""
+        best: dict[float, SteadyState] = {}
+        for s in self.steady:
+            if s.case == case and (s.strain_rate not in best or s.chi < best[s.strain_rate].chi):
+                best[s.strain_rate] = s
+        rates = np.array(sorted(best))
+        return (rates, np.array([best[g].chi for g in rates]), np.array([best[g].mu for g in rates]))
+
+
+Job = tuple[str, str, dict[str, object]]
+
+
+def variant_values(scenario: str, values: Mapping[str, object]) -> dict[str, object]:
+    """A variant's values as overrides of one scenario, acting like a preset:
+    what the scenario itself sets (friction off, vibration off, rate) wins, so
+    a variant's ``xi0`` does not make a frictionless run frictional."""
+    settings = SCENARIOS[scenario].settings
+    return {k: v for k, v in values.items() if k not in settings}
+
+
+def _compute(job: Job) -> RunResult:
+    scenario, preset, overrides = job
+    return compute_point(scenario, preset, overrides)
+
+
+def run_jobs(jobs: Sequence[Job], workers: int = DEFAULT_WORKERS,
+             on_done: Callable[[int, int], None] | None = None) -> list[RunResult]:
+    """Run ``(scenario, preset, overrides)`` jobs on a process pool, in order."""
+    out: list[RunResult] = []
+    if workers <= 1:
+        for k, job in enumerate(jobs, 1):
+            out.append(_compute(job))
+            if on_done:
+                on_done(k, len(jobs))
+        return out
+    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs)))) as pool:
+        for k, result in enumerate(pool.map(_compute, jobs), 1):
+            out.append(result)
+            if on_done:
+                on_done(k, len(jobs))
+    return out
+
+
+def gather(
+    presets: Sequence[str],
+    resolution: Resolution,
+    workers: int = DEFAULT_WORKERS,
+    extra: Mapping[str, Mapping[str, object]] | None = None,
+    on_done: Callable[[int, int], None] | None = None,
+    convergence: bool = True,
+) -> dict[str, Evidence]:
+    """Compute the evidence of every preset (all runs of all presets share one pool).
+
+    ``extra`` maps a label to ``{"preset": name, "overrides": {...}}`` for
+    variants that are not preset files (the calibration's sensitivity study);
+    ``convergence=False`` skips the grid-convergence runs.
+    """
+    labels: dict[str, tuple[str, dict[str, object]]] = {p: (p, {}) for p in presets}
+    for label, spec in (extra or {}).items():
+        labels[label] = (str(spec["preset"]), dict(spec.get("overrides", {})))  # type: ignore[arg-type]
+    jobs: list[Job] = []
+    keys: list[tuple[str, str, int | None]] = []
+    base = resolution.overrides()
+    for label, (preset, over) in labels.items():
+        for name in (*FIG3, *IV):
+            jobs.append((name, preset, {**variant_values(name, over), **base}))
+            keys.append((label, name, None))
+        if not convergence:
+            continue
+        for name in CONVERGENCE:
+            for n in resolution.convergence_cells:
+                if n == resolution.n_cells:
+                    continue  # the main run is that grid already
+                jobs.append((name, preset, {**variant_values(name, over), **base, "n_cells": n}))
+                keys.append((label, name, n))
+    results = run_jobs(jobs, workers, on_done)
+    evidence: dict[str, Evidence] = {}
+    for label, (preset, over) in labels.items():
+        sp = steady_params(preset, {k: v for k, v in over.items() if k not in ("n_cells",)})
+        evidence[label] = Evidence(label, resolution, {}, {}, steady_curves(sp, default_rates()), over, sp)
+    for (label, name, n), result in zip(keys, results, strict=True):
+        ev = evidence[label]
+        if n is None:
+            ev.runs[name] = result
+            if name in CONVERGENCE:
+                ev.convergence[(name, resolution.n_cells)] = result
+        else:
+            ev.convergence[(name, n)] = result
+    return evidence

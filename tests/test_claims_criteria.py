@@ -1,0 +1,113 @@
+"""The claims' criteria on synthetic series whose answers are known by construction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reports import criteria as cr
+
+
+def sawtooth(n_teeth: int, drop: float = 2.0, base: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """Elastic rise to a peak, a first drop, then ``n_teeth`` stick-slip cycles."""
+    e = np.linspace(0.0, 1.0 + n_teeth, 200 * (n_teeth + 1) + 1)
+    s = np.where(e < 1.0, 12.0 * e, base)
+    for k in range(n_teeth):
+        phase = e - (1.0 + k)
+        tooth = (phase >= 0) & (phase < 1.0)
+        s = np.where(tooth, base - drop + drop * phase / 0.9, s)
+        s = np.where(tooth & (phase >= 0.9), base - drop, s)
+    return e, s
+
+
+def test_tail_mean_of_a_line_is_the_mid_value_of_the_tail() -> None:
+    e = np.linspace(0.0, 10.0, 1001)
+    assert cr.tail_mean(e, 2.0 * e) == pytest.approx(2.0 * 9.0, rel=1e-12)
+    with pytest.raises(ValueError, match="equally long"):
+        cr.tail_mean(e, e[:-1])
+
+
+def test_softening_is_zero_for_a_monotonic_curve_and_half_for_a_drop_to_half() -> None:
+    e = np.linspace(0.0, 5.0, 501)
+    assert cr.softening(e, np.minimum(e, 1.0)) == pytest.approx(0.0)
+    s = np.where(e < 1.0, 10.0 * e, 5.0)
+    s[100] = 10.0
+    assert cr.softening(e, s) == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("teeth", [0, 1, 4, 7])
+def test_stick_slip_events_counts_the_cycles_after_the_first_drop(teeth: int) -> None:
+    e, s = sawtooth(teeth)
+    sizes = cr.stick_slip_events(e, s)
+    # The first drop (from the loading peak 12 to 10 or below) is not an event;
+    # each tooth ends with one drop of 2.
+    assert len(sizes) == teeth
+    assert all(x == pytest.approx(2.0, rel=0.02) for x in sizes)
+    assert cr.has_stick_slip(e, s) == (teeth >= cr.MIN_EVENTS)
+
+
+def test_stick_slip_ignores_noise_below_the_threshold_and_respects_windows() -> None:
+    e = np.linspace(0.0, 5.0, 2001)
+    rng = np.random.default_rng(1)
+    s = 10.0 + 0.001 * rng.standard_normal(e.size)  # 0.01% noise, threshold is 0.5%
+    assert cr.stick_slip_events(e, s) == []
+    e2, s2 = sawtooth(6)
+    all_events = cr.stick_slip_events(e2, s2)
+    late = cr.stick_slip_events(e2, s2, start=4.0)
+    early = cr.stick_slip_events(e2, s2, end=4.0)
+    assert len(late) + len(early) == len(all_events)
+    assert 0 < len(late) < len(all_events)
+
+
+def test_relative_spread_and_monotonicity() -> None:
+    assert cr.relative_spread([2.0, 2.0, 2.0]) == 0.0
+    assert cr.relative_spread([1.0, 3.0]) == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        cr.relative_spread([0.0, 0.0])
+    assert cr.is_increasing([1, 2, 3])
+    assert not cr.is_increasing([1, 2, 2])
+
+
+def test_max_relative_deviation() -> None:
+    e = np.linspace(0, 1, 11)
+    a = np.full(11, 10.0)
+    b = a.copy()
+    b[7] = 11.0
+    assert cr.max_relative_deviation(e, b, a) == pytest.approx(0.1)
+    assert cr.max_relative_deviation(e, b, a, start=0.75) == 0.0
+    with pytest.raises(ValueError, match="one strain grid"):
+        cr.max_relative_deviation(e, a[:5], a)
+
+
+def rate_curve() -> tuple[np.ndarray, np.ndarray]:
+    """mu rising, falling between 1e2 and 1e3/s, then rising (a hand-made Fig. 2 curve)."""
+    g = np.logspace(-2, 5, 71)
+    lg = np.log10(g)
+    # slope +0.01 per decade, minus 0.05 per decade between 1e2 and 1e3/s
+    mu = 0.3 + 0.01 * lg - 0.05 * np.clip(lg - 2.0, 0.0, 1.0)
+    return g, mu
+
+
+def test_weakening_interval_of_a_hand_made_curve() -> None:
+    g, mu = rate_curve()
+    iv = cr.main_weakening_interval(g, mu)
+    assert iv is not None
+    assert iv[0] == pytest.approx(1e2, rel=1e-9)
+    assert iv[1] == pytest.approx(1e3, rel=1e-9)
+    assert cr.decades_overlap(iv, (1e2, 4e3)) == pytest.approx(1.0)
+    assert cr.decades_overlap((1.0, 10.0), (1e2, 4e3)) == 0.0
+    assert cr.main_weakening_interval(g, 0.3 + 0.01 * np.log10(g)) is None
+
+
+def test_log_slope_of_a_log_linear_curve() -> None:
+    g = np.logspace(0, 4, 41)
+    assert cr.log_slope(g, 0.2 + 0.03 * np.log10(g), 10.0, 1000.0) == pytest.approx(0.03)
+
+
+def test_window_helpers() -> None:
+    e = np.linspace(0, 4, 401)
+    v = e**2
+    assert cr.window_min(e, v, 1.0, 2.0) == pytest.approx(1.0)
+    assert cr.window_mean(e, np.ones_like(e), 1.0, 2.0) == 1.0
+    assert np.isnan(cr.window_min(e, v, 5.0, 6.0))
+    assert cr.value_at(e, v, 1.5) == pytest.approx(2.25, abs=1e-3)

@@ -1,0 +1,112 @@
+"""Claims evaluated on synthetic evidence: each verdict follows its criterion."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from test_claims_criteria import rate_curve, sawtooth
+
+from reports import claims
+from reports.runs import Evidence, quick_resolution
+from stz_core.registry import resolve
+from stz_core.steady import SteadyState
+
+
+def fake_run(strain: np.ndarray, stress: np.ndarray, lf: np.ndarray | None = None,
+             n_cells: int = 20) -> SimpleNamespace:
+    """An object with the RunResult fields the claims read."""
+    params = resolve(overrides={"n_cells": n_cells})
+    L = float(params["thickness"])
+    y = (np.arange(n_cells) + 0.5) * L / n_cells - 0.5 * L
+    lf = np.full(strain.size, 0.1) if lf is None else lf
+    series = {"strain": strain, "shear_stress": stress * 1e6, "localization_fraction": lf,
+              "band_width": np.full(strain.size, 0.1 * L)}
+    return SimpleNamespace(params=params, y=y, series=series, chi=np.full((strain.size, n_cells), 0.25))
+
+
+def evidence(runs: dict, steady: list | None = None) -> Evidence:
+    return Evidence("synthetic", quick_resolution(), runs, {}, steady or [])
+
+
+def by_key(key: str) -> claims.Claim:
+    return next(c for c in claims.CLAIMS if c.key == key)
+
+
+def test_there_are_at_least_fifteen_claims_with_distinct_keys_and_sections() -> None:
+    keys = [c.key for c in claims.CLAIMS]
+    assert len(keys) >= 15
+    assert len(set(keys)) == len(keys)
+    assert all(c.section.startswith(("IV", "V")) and c.statement and c.criterion for c in claims.CLAIMS)
+
+
+def test_stick_slip_claim_passes_for_a_sawtooth_and_fails_for_smooth_flow() -> None:
+    e, s = sawtooth(5)
+    assert by_key("D2").evaluate(evidence({"r10-frictional-unvibrated": fake_run(e, s)}))[1] is True
+    smooth = np.minimum(12 * e, 10.0)
+    assert by_key("D2").evaluate(evidence({"r10-frictional-unvibrated": fake_run(e, smooth)}))[1] is False
+
+
+def test_frictionless_stick_slip_fails_the_friction_only_claim() -> None:
+    e, s = sawtooth(5)
+    smooth = np.minimum(12 * e, 10.0)
+    runs = {f"r{r}-frictionless-{v}": fake_run(e, smooth) for r in (10, 100, 1000)
+            for v in ("unvibrated", "vibrated")}
+    assert by_key("D4").evaluate(evidence(runs))[1] is True
+    runs["r100-frictionless-vibrated"] = fake_run(e, s)
+    value, ok = by_key("D4").evaluate(evidence(runs))
+    assert ok is False and "5" in value
+
+
+def test_band_claim_follows_the_localization_threshold() -> None:
+    e = np.linspace(0, 7, 701)
+    s = np.minimum(12 * e, 10.0)
+    band = fake_run(e, s, np.full(e.size, 0.8))
+    spread = fake_run(e, s, np.full(e.size, 0.12))
+    ok_ev = evidence({"r10-frictionless-unvibrated": band, "r10-frictional-unvibrated": band})
+    assert by_key("B1").evaluate(ok_ev)[1] is True
+    bad_ev = evidence({"r10-frictionless-unvibrated": band, "r10-frictional-unvibrated": spread})
+    assert by_key("B1").evaluate(bad_ev)[1] is False
+
+
+def steady_states(case: str, g: np.ndarray, mu: np.ndarray) -> list[SteadyState]:
+    return [SteadyState(case, float(a), 0.25, float(b)) for a, b in zip(g, mu, strict=True)]
+
+
+def test_rate_weakening_claim_on_hand_made_steady_curves() -> None:
+    g, mu = rate_curve()  # weakening over 1e2-1e3/s: one decade inside [1e2, 4e3]
+    ev = evidence({}, steady_states("frictional-unvibrated", g, mu))
+    assert by_key("S5").evaluate(ev)[1] is True
+    shifted = evidence({}, steady_states("frictional-unvibrated", g * 1e-3, mu))  # 0.1-1/s
+    assert by_key("S5").evaluate(shifted)[1] is False
+
+
+def test_a_missing_steady_state_is_reported_not_judged() -> None:
+    ev = evidence({}, [])
+    v = {x.key: x for x in claims.evaluate(ev)}
+    assert v["S6"].passed is None and "not evaluable" in v["S6"].value
+
+
+def test_markdown_lists_every_claim_and_preset() -> None:
+    verdicts = {"a": [claims.Verdict(c.key, "1.0", True) for c in claims.CLAIMS],
+                "b": [claims.Verdict(c.key, "2.0", False) for c in claims.CLAIMS]}
+    text = claims.markdown(verdicts)
+    for c in claims.CLAIMS:
+        assert f"## {c.key} (section {c.section})" in text
+    assert f"**{len(claims.CLAIMS)} / {len(claims.CLAIMS)}**" in text
+    assert f"**0 / {len(claims.CLAIMS)}**" in text
+
+
+@pytest.mark.parametrize("key", ["I6"])
+def test_high_intensity_stress_drop_claim(key: str) -> None:
+    e = np.linspace(0, 6, 601)
+    base = np.minimum(12 * e, 10.0)
+    runs = {}
+    for d, end in (("short", 0.6), ("medium", 1.5), ("long", 3.5)):
+        s = base.copy()
+        s[(e > 0.52) & (e < end + 0.1)] = 0.5  # a near-complete drop during the episode
+        runs[f"iv-high-{d}"] = fake_run(e, s)
+    assert by_key(key).evaluate(evidence(runs))[1] is True
+    runs["iv-high-short"] = fake_run(e, base)
+    assert by_key(key).evaluate(evidence(runs))[1] is False
