@@ -111,8 +111,9 @@ spring of stiffness <code>stiffness</code> (per unit area); the block slides on 
 with <code>shear_stress</code>.  The block's motion over a step, with the inputs held, is computed in
 closed form (a harmonic oscillator about the moving equilibrium).  The output <code>strain_rate</code>
 is the block's mean velocity over the last step divided by <code>thickness</code>, so a gouge that holds
-it over the same step shears by exactly the block displacement / thickness.  The block starts at the
-load point's velocity with the spring unstretched.  Connect <code>strain_rate</code> to the gouge's
+it over the same step shears by exactly the block displacement / thickness.  The block starts at
+<code>initial_velocity_fraction</code> times the load point's velocity, with the spring unstretched.
+Connect <code>strain_rate</code> to the gouge's
 input and the gouge's <code>shear_stress</code> to this FMU's input; with the block's inertia there is
 no algebraic loop.</p>
 """

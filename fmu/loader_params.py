@@ -3,7 +3,8 @@
 ``thickness`` is the gouge layer's own registry entry (same name, unit,
 default and range), so the loader and the gouge agree on h by construction.
 The default load velocity is h x the registry's default strain rate, so the
-default loader drives the layer at its default rate.
+default loader drives the layer at its default rate.  The block starts at
+``initial_velocity_fraction`` x the load velocity, with the spring unstretched.
 """
 
 from __future__ import annotations
@@ -36,6 +37,12 @@ _PARAMETERS: tuple[Any, ...] = (
         "stiffness", "k", "Pa/m", 1e12,
         "stiffness of the loading spring per unit area (G/thickness of the default layer is 5.45e9)",
         "model", minimum=0.0, maximum=1e18, min_inclusive=False,
+    ),
+    Parameter(
+        "initial_velocity_fraction", "v0/V", "1", 1.0,
+        "initial block velocity as a fraction of load_velocity (1: moving with the load point; "
+        "k/(k + G/thickness): the quasi-static elastic loading velocity, without a start-up oscillation)",
+        "initial", minimum=0.0, maximum=10.0,
     ),
     _GOUGE["thickness"],
 )

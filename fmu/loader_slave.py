@@ -10,7 +10,8 @@ loop.
 step divided by the thickness (before the first step: its initial velocity
 over the thickness).  A gouge that holds this input over the same step then
 shears by exactly the block's displacement / thickness.  The block starts at
-the load point's velocity with the spring unstretched.
+``initial_velocity_fraction`` x the load point's velocity (default: moving
+with it) with the spring unstretched.
 
 Failure statuses are as for ``StzGouge`` (see :mod:`fmu.gouge_slave`).
 """
@@ -88,7 +89,7 @@ class SpringBlockLoader(Fmi2Slave):
             self.register_variable(output_variable(name, text, (lambda n=name: self._output(n))))
 
     def _initial_block(self) -> BlockState:
-        v0 = self._inputs["load_velocity"]
+        v0 = self._inputs["load_velocity"] * self._params["initial_velocity_fraction"]
         return BlockState(0.0, 0.0, v0, v0)
 
     def _output(self, name: str) -> float:

@@ -160,3 +160,52 @@ def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, cap
     assert main(["cosim", "--fmu-dir", str(fmus.gouge.parent), *args, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):  # noqa: F811
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Discard
+
+    s = host.load(fmus.loader, "loader", {"stiffness": 1e9})
+    try:
+        s.fmu.doStep(0.0, DT)
+        before = s.get_reals(["position", "velocity"])
+        for name, value in (("shear_stress", math.nan), ("load_velocity", -1.0), ("load_velocity", math.inf)):
+            s.set({name: value})
+            with pytest.raises(FMICallException) as exc:
+                s.fmu.doStep(DT, DT)
+            assert exc.value.status == fmi2Discard
+            assert f"'{name}'" in s.messages("error")[-1]
+            assert s.get_reals(["position", "velocity"]) == before
+            s.set({"shear_stress": 0.0, "load_velocity": 2.0})
+        s.fmu.doStep(DT, DT)
+    finally:
+        s.close()
+    bad = host.load(fmus.loader, "bad", {"block_mass": 0.0})
+    try:
+        assert any("'block_mass'" in m for m in bad.messages("error"))
+        with pytest.raises(FMICallException):
+            bad.fmu.doStep(0.0, DT)
+    finally:
+        bad.close()
+
+
+def test_soft_spring_block_oscillates_at_the_spring_mass_period_and_settles(fmus):  # noqa: F811
+    """Below the layer's elastic stiffness G/h the spring sets the dynamics: in
+    steady flow the gouge acts as a dashpot, so the block oscillates about the
+    load velocity at the period 2 pi sqrt(M/k) and the oscillation decays."""
+    p = resolve(overrides={"n_cells": N_CELLS})
+    k, mass = 1e9, 1e3
+    g_over_h = float(p["shear_modulus"]) / float(p["thickness"])
+    loader = {"stiffness": k, "block_mass": mass, "initial_velocity_fraction": k / (k + g_over_h)}
+    res = cosimulate(fmus.gouge, fmus.loader, {"n_cells": N_CELLS}, loader, stop_time=0.04, step_size=DT)
+    t, v = res["time"], res["velocity"]
+    v_load = float(res.loader_values["load_velocity"])
+    late = t > 0.012
+    peaks = [i for i in np.nonzero(late)[0][1:-1] if v[i] > v[i - 1] and v[i] >= v[i + 1] and v[i] > v_load]
+    assert len(peaks) >= 3
+    period = float(np.mean(np.diff(t[peaks])))
+    assert period == pytest.approx(2 * math.pi * math.sqrt(mass / k), rel=0.1)
+    amplitude = v[peaks] - v_load
+    assert np.all(np.diff(amplitude) < 0)
+    assert abs(v[-1] - v_load) < 0.05 * v_load
