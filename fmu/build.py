@@ -4,13 +4,16 @@ Each FMU's ``resources/`` holds
 
 * ``stzgouge_<hash>.py`` / ``springblock_<hash>.py``: the entry module that
   pythonfmu's binary imports (named in ``slavemodule.txt``);
-* ``stzfmu_<hash>/``: a private package with a verbatim copy of the core
-  (``stzfmu_<hash>/stz_core``) and of the FMU-side modules of this package
-  (``stzfmu_<hash>/fmu``), whose ``_core`` imports the copied core.
+* ``stzgouge_<hash>_code/`` / ``springblock_<hash>_code/``: a private package
+  with a verbatim copy of the core (``.../stz_core``) and of the FMU-side
+  modules of this package (``.../fmu``), whose ``_core`` imports the copied core.
 
 ``<hash>`` is a digest of all vendored sources, so a process that imports
 another ``stz_core``, or loads FMUs from two different builds, never shares
-code with this build (two FMUs of one build share identical code).  The
+code with this build.  The two FMUs of one build have separate packages too:
+fmpy deletes an FMU's extracted files when the instance is freed, while the
+imported modules stay cached, so a package shared with an FMU that has been
+freed could no longer import its remaining submodules.  The
 vendored sources are checked to contain no absolute import of ``stz_core``
 or ``fmu``.
 
@@ -222,15 +225,20 @@ def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildRe
     out.mkdir(parents=True, exist_ok=True)
     core = Path(core_dir) if core_dir is not None else core_directory()
     digest = source_hash(core)
-    package = f"stzfmu_{digest}"
     with tempfile.TemporaryDirectory(prefix="stzfmu_build_") as tmp:
         stage = Path(tmp)
-        stage_package(stage, package, core)
-        gouge = _build_one(stage, package, f"stzgouge_{digest}", StzGouge, "StzGouge.fmu", out,
-                           documentation.GOUGE_SUMMARY, gouge_variable_info())
-        loader = _build_one(stage, package, f"springblock_{digest}", SpringBlockLoader,
-                            "SpringBlockLoader.fmu", out, documentation.LOADER_SUMMARY,
-                            loader_variable_info())
+        results = []
+        for module, cls, fmu_name, summary, info in (
+            (f"stzgouge_{digest}", StzGouge, "StzGouge.fmu", documentation.GOUGE_SUMMARY,
+             gouge_variable_info()),
+            (f"springblock_{digest}", SpringBlockLoader, "SpringBlockLoader.fmu",
+             documentation.LOADER_SUMMARY, loader_variable_info()),
+        ):
+            package = f"{module}_code"
+            (stage / module).mkdir()
+            stage_package(stage / module, package, core)
+            results.append(_build_one(stage / module, package, module, cls, fmu_name, out, summary, info))
+    gouge, loader = results
     stop = StzGouge.default_experiment.stop_time
     ssp = write_ssp(out, [gouge, loader], float(stop), {k: dict(v) for k, v in BASE_UNITS.items()})
     return BuildResult(gouge, loader, ssp, digest)

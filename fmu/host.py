@@ -132,7 +132,13 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
     addLoggerProxy(byref(callbacks))
     slave.callbacks = callbacks  # keep the ctypes structure alive as long as the instance
     slave.key = key
-    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    try:
+        fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    except Exception as exc:
+        _LOGS.pop(key, None)
+        shutil.rmtree(unzip_dir, ignore_errors=True)
+        logged = "; ".join(r.message for r in slave.log) or "nothing logged"
+        raise RuntimeError(f"could not instantiate {Path(path).name}: {exc}: {logged}") from None
     fmu.setupExperiment(startTime=start_time)
     if start:
         slave.set(start)

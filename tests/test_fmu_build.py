@@ -112,7 +112,7 @@ def test_module_names_inside_are_unique_to_the_build(fmus):  # noqa: F811
         names = zf.namelist()
         module = zf.read("resources/slavemodule.txt").decode().strip()
     assert module == f"stzgouge_{fmus.source_hash}"
-    assert f"resources/stzfmu_{fmus.source_hash}/stz_core/layer.py" in names
+    assert f"resources/stzgouge_{fmus.source_hash}_code/stz_core/layer.py" in names
     tops = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") >= 2}
     assert "stz_core" not in tops and "fmu" not in tops
 
@@ -124,7 +124,7 @@ def test_the_build_refuses_vendored_code_with_absolute_core_imports(tmp_path):
         f.write("\nfrom stz_core import registry  # noqa\n")
     (tmp_path / "stage").mkdir()
     with pytest.raises(BuildError, match="imports 'stz_core' absolutely"):
-        stage_package(tmp_path / "stage", "stzfmu_test", core)
+        stage_package(tmp_path / "stage", "stzgouge_test_code", core)
 
 
 _MARKED = """
