@@ -32,6 +32,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run one scenario and write its results")
     p.add_argument("name", help="scenario name ('stz scenarios' lists them)")
     _common(p)
+    p.add_argument(
+        "--episode", action="append", default=[], metavar="START:END:RHO[:RAMP]",
+        help="add a vibration episode between two imposed strains, ramped over RAMP "
+             "(strain, default 0.01); repeatable",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -104,7 +109,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     sc = get(args.name)
     params = sc.params(args.preset, parse_assignments(args.sets))
-    loading = sc.loading(params)
+    episodes = tuple(parse_episode(e) for e in args.episode)
+    loading = sc.loading(params, episodes)
     update, close = _progress_bar(args.quiet, args.name)
     try:
         result = run(params, loading, progress=update)
@@ -118,6 +124,27 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"{result.wall_time:.2f} s -> {args.out}"
     )
     return 0
+
+
+def parse_episode(text: str):
+    """``START:END:RHO[:RAMP]`` (strains and intensity) into a VibrationEpisode."""
+    from .loading import VibrationEpisode
+
+    parts = text.split(":")
+    try:
+        if len(parts) not in (3, 4):
+            raise ValueError
+        values = [float(v) for v in parts]
+    except ValueError:
+        raise ParameterError(
+            f"--episode {text!r}: expected START:END:RHO[:RAMP] (strains and a vibration intensity)"
+        ) from None
+    if not all(np.isfinite(values)):
+        raise ParameterError(f"--episode {text!r}: values must be finite")
+    try:
+        return VibrationEpisode(*values)
+    except ParameterError as exc:
+        raise ParameterError(f"--episode {text!r}: {exc}") from None
 
 
 def parse_rates(text: str | None) -> np.ndarray:

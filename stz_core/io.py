@@ -83,6 +83,11 @@ def summary(result: RunResult, *, scenario: str | None, preset: str | None) -> d
         "run_time_s": result.wall_time,
         "parameters": parameter_record(result.params),
         "diagnostics": result.diagnostics.as_dict(),
+        "loading": None if result.loading is None else {
+            "strain_rate": {"times_s": list(result.loading.strain_rate.times),
+                            "values_per_s": list(result.loading.strain_rate.values)},
+            "rho": {"times_s": list(result.loading.rho.times), "values": list(result.loading.rho.values)},
+        },
         "solver": {
             "method": "BDF",
             "nfev": result.counters.nfev,

@@ -41,6 +41,7 @@ class RunResult:
     counters: WorkCounters
     wall_time: float
     final_state: LayerState = field(repr=False)
+    loading: LoadingHistory | None = field(default=None, repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.series[name]
@@ -114,5 +115,5 @@ def run(
     return RunResult(
         params=p, y=layer.grid.y, series=series, chi=chi, plastic_strain_rate=gpl,
         diagnostics=diag, counters=layer.counters, wall_time=_time.perf_counter() - t_start,
-        final_state=final,
+        final_state=final, loading=loading,
     )

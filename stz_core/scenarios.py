@@ -49,13 +49,17 @@ class Scenario:
         """Resolved parameters: registry, preset, this scenario, then overrides."""
         return resolve(preset, overrides, base=self.settings)
 
-    def loading(self, params: Mapping[str, object]) -> LoadingHistory:
-        """The loading history of this scenario for resolved ``params``."""
+    def loading(
+        self, params: Mapping[str, object], extra_episodes: tuple[VibrationEpisode, ...] = ()
+    ) -> LoadingHistory:
+        """The loading history of this scenario for resolved ``params``, with
+        optional further vibration episodes (they must not overlap its own)."""
         rate = float(params["strain_rate"])  # type: ignore[arg-type]
         rho = float(params["rho"])  # type: ignore[arg-type]
-        if not self.episodes:
+        episodes = self.episodes + tuple(extra_episodes)
+        if not episodes:
             return LoadingHistory.constant(rate, rho)
-        return LoadingHistory.with_episodes(Schedule.constant(rate), rho, self.episodes)
+        return LoadingHistory.with_episodes(Schedule.constant(rate), rho, episodes)
 
 
 def _fig3_scenarios() -> list[Scenario]:

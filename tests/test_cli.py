@@ -121,3 +121,18 @@ def test_params_lists_the_registry(capsys):
     assert main(["params"]) == 0
     out = capsys.readouterr().out
     assert "pressure" in out and "preset table1" in out
+
+
+def test_run_with_an_added_vibration_episode(tmp_path):
+    out = tmp_path / "ep"
+    assert main(["run", "r100-frictional-unvibrated", "--quiet", "--out", str(out), *FAST,
+                 "--episode", "0.1:0.3:5e-4:0.02"]) == 0
+    rows = _rows(out / "timeseries.csv")
+    rho = {round(float(r["strain"]), 6): float(r["rho"]) for r in rows}
+    assert rho[0.06] == 0.0 and rho[0.2] == 5e-4 and rho[0.36] == 0.0
+    s = json.loads((out / "summary.json").read_text())
+    assert max(s["loading"]["rho"]["values"]) == 5e-4
+    for bad in ["0.3:0.1:1e-4", "a:b:c", "0.1:0.2", "0.1:0.2:-1"]:
+        assert main(["run", "r100-frictional-unvibrated", "--quiet", "--out", str(tmp_path / "x"),
+                     *FAST, "--episode", bad]) == 2
+    assert not (tmp_path / "x").exists()
