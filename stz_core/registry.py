@@ -229,16 +229,22 @@ PRESET_REASONS: Mapping[str, Mapping[str, str]] = MappingProxyType(_preset_reaso
 DEFAULT_PRESET = "table1"
 
 
-def parameter(name: str) -> Parameter:
-    """Look a parameter up by name, with a message listing close names."""
+def lookup(table: Mapping[str, object], name: str, what: str, tail: str = "") -> object:
+    """``table[name]``, or a :class:`ParameterError` naming the unknown ``what``
+    and the closest known names."""
     try:
-        return REGISTRY[name]
+        return table[name]
     except KeyError:
         import difflib
 
-        near = difflib.get_close_matches(name, list(REGISTRY), n=3)
+        near = difflib.get_close_matches(name, list(table), n=3)
         hint = f" (did you mean {', '.join(near)}?)" if near else ""
-        raise ParameterError(f"unknown parameter '{name}'{hint}") from None
+        raise ParameterError(f"unknown {what} '{name}'{hint}{tail}") from None
+
+
+def parameter(name: str) -> Parameter:
+    """Look a parameter up by name, with a message listing close names."""
+    return lookup(REGISTRY, name, "parameter")  # type: ignore[return-value]
 
 
 def check_consistency(values: Mapping[str, float | int | str]) -> None:

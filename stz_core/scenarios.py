@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from .loading import LoadingHistory, Schedule, VibrationEpisode
-from .registry import ParameterError, resolve
+from .registry import lookup, resolve
 
 #: Imposed strain of the Fig. 3/4 runs: the text follows them to strain 7.
 STRAIN_END_FIG3 = 7.0
@@ -117,13 +117,4 @@ SCENARIOS: Mapping[str, Scenario] = MappingProxyType(
 
 def get(name: str) -> Scenario:
     """Look a scenario up by name, with a helpful message."""
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        import difflib
-
-        near = difflib.get_close_matches(name, list(SCENARIOS), n=3)
-        hint = f" (did you mean {', '.join(near)}?)" if near else ""
-        raise ParameterError(
-            f"unknown scenario '{name}'{hint}; 'stz scenarios' lists them"
-        ) from None
+    return lookup(SCENARIOS, name, "scenario", "; 'stz scenarios' lists them")  # type: ignore[return-value]
