@@ -18,6 +18,8 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 from .dispatcher import Dispatcher
 from .middleware import BodySizeLimit
@@ -127,6 +129,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 item["ctx"] = {k: _json_safe(v) for k, v in err["ctx"].items()}
             detail.append(item)
         return JSONResponse({"detail": detail}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        headers = dict(exc.headers or {})
+        if exc.status_code == 400 and "parsing the body" in str(exc.detail):
+            # a body that is not even text (bad UTF-8): answered like any other malformed JSON
+            detail = [{"type": "json_invalid", "loc": ["body"], "msg": "the body is not valid UTF-8 JSON"}]
+            return JSONResponse({"detail": detail}, status_code=422)
+        if exc.status_code == 405:
+            # list every method of every route on this path, not just the first route's
+            methods: set[str] = set()
+            for route in request.app.routes:
+                match, _ = route.matches({**request.scope, "method": "\0"})
+                if match != Match.NONE and getattr(route, "methods", None):
+                    methods |= set(route.methods)
+            headers["Allow"] = ", ".join(sorted(methods))
+        return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=headers)
 
     for module in (meta, runs, steady, page):
         app.include_router(module.router)

@@ -42,7 +42,7 @@ def compute_steady(*, request: SteadyCreate, settings: Settings) -> SteadyPublic
     except ParameterError as exc:
         raise InvalidRequestError(str(exc), [f"parameters.{n}" for n in _fields_of(str(exc))]) from None
     rates = _rates(request)
-    cases = list(request.cases or CASES)
+    cases = list(dict.fromkeys(request.cases or CASES))
     blob = json.dumps(
         {"p": params, "rates": rates.tolist(), "cases": cases, "v": code_version()}, sort_keys=True
     )
