@@ -10,7 +10,7 @@ async function api(path, options) {
   return { ok: response.ok, status: response.status, body, headers: response.headers };
 }
 
-function fmt(v) { return typeof v === "number" ? (Number.isInteger(v) ? String(v) : v.toPrecision(4)) : String(v); }
+function fmt(v) { return typeof v === "number" ? String(Number(v.toPrecision(6))) : String(v); }
 
 function errorText(body) {
   if (!body) return "request failed";
@@ -99,7 +99,7 @@ async function submitRun(event) {
     return;
   }
   $("submit-message").className = "";
-  $("submit-message").textContent = r.status === 200 ? "an identical run already exists" : "queued";
+  $("submit-message").textContent = r.status === 200 ? "an identical run had already succeeded" : "submitted";
   showRun(r.body);
   refreshRuns();
 }
