@@ -72,7 +72,10 @@ def readme(res: Resolution, infos: dict[str, list[figures.FigureInfo]], passed: 
     lines += ["", "## Claims", "",
               "The claims of sections IV and V, their criteria and the measured values are in "
               "[claims.md](claims.md). Claims passed: "
-              + ", ".join(f"`{p}` {passed[p]} of {total}" for p in infos) + ".", ""]
+              + ", ".join(f"`{p}` {passed[p]} of {total}" for p in infos) + ". "
+              "How the calibrated preset was chosen, and how each verdict depends on each of its changes: "
+              "`docs/calibration.md` and `reports/calibration.md` (from `python -m reports.calibration`).",
+              ""]
     for p, fl in infos.items():
         lines += [f"## Figures, preset `{p}`", ""]
         for f in fl:

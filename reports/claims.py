@@ -96,6 +96,8 @@ def _fmt(values: Sequence[float], spec: str = ".3g") -> str:
 
 
 REF_IV = "r100-frictional-unvibrated"
+#: "Localizes to some degree": 1.5 times the uniform-flow fraction.
+SOME_BAND = 0.15
 DURATIONS = tuple(IV_DURATIONS)
 
 
@@ -289,14 +291,16 @@ def _b2(ev: Evidence) -> Measure:
 
 
 @claim("B3", "IV.C", "At 10/s the frictionless band keeps an approximately constant width.",
-       "Band width (FWHM of the plastic strain rate) of r10-frictionless-unvibrated for strains >= 1: "
-       "relative spread below 0.5, and the band is narrower than L/2.")
+       "r10-frictionless-unvibrated is localized (final fraction >= 0.3) and its band width (FWHM "
+       "of the plastic strain rate) for strains >= 1 has a relative spread below 0.5.")
 def _b3(ev: Evidence) -> Measure:
     r = ev.runs["r10-frictionless-unvibrated"]
     e = r.series["strain"]
     w = r.series["band_width"][e >= 1.0] / float(r.params["thickness"])
     x = cr.relative_spread(w)
-    return f"spread {x:.2f}, mean width {np.mean(w):.3f} L", x < 0.5 and float(np.max(w)) < 0.5
+    lf = _tail_lf(ev, "r10-frictionless-unvibrated")
+    ok = lf >= cr.LOCALIZED and x < 0.5
+    return f"fraction {lf:.2f}, width spread {x:.2f}, mean width {np.mean(w):.3f} L", ok
 
 
 @claim("B4", "IV.C", "At 100/s a well localized band forms only without vibration; with vibration "
@@ -312,20 +316,24 @@ def _b4(ev: Evidence) -> Measure:
 
 @claim("B5", "IV.B, IV.C", "A higher imposed strain rate gives a broader shear band.",
        "Final band width (FWHM, mean over the last 20% of strain) of the frictionless unvibrated "
-       "runs strictly increases over 10, 100, 1000/s.")
+       "runs strictly increases over 10, 100, 1000/s, and each is a band (final localization "
+       "fraction at least 0.15, 1.5 times uniform flow).")
 def _b5(ev: Evidence) -> Measure:
-    w = []
+    w, lf = [], []
     for rate in (10, 100, 1000):
-        r = ev.runs[f"r{rate}-frictionless-unvibrated"]
+        name = f"r{rate}-frictionless-unvibrated"
+        r = ev.runs[name]
         w.append(cr.tail_mean(r.series["strain"], r.series["band_width"]) / float(r.params["thickness"]))
-    return f"widths {_fmt(w, '.3f')} L", cr.is_increasing(w)
+        lf.append(_tail_lf(ev, name))
+    return (f"widths {_fmt(w, '.3f')} L, fractions {_fmt(lf, '.2f')}",
+            cr.is_increasing(w) and min(lf) >= SOME_BAND)
 
 
 @claim("B6", "IV.C, V", "At 1000/s all cases localize to some degree (mechanical noise dominates).",
        "Final localization fraction of each 1000/s run at least 0.15 (1.5 times uniform flow).")
 def _b6(ev: Evidence) -> Measure:
     v = [_tail_lf(ev, n) for n in ev.runs if n.startswith("r1000-")]
-    return f"fractions {_fmt(v, '.2f')}", min(v) >= 0.15
+    return f"fractions {_fmt(v, '.2f')}", min(v) >= SOME_BAND
 
 
 @claim("B7", "IV.C", "At 100/s the frictionless vibrated layer's initial localization spreads out: "
