@@ -4,6 +4,7 @@ bad inputs, time jumps and bad parameters without losing the state."""
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -167,3 +168,34 @@ def test_each_instance_logs_to_its_own_record(fmus):  # noqa: F811
     finally:
         a.close()
         b.close()
+
+
+def test_a_solver_failure_gives_discard_with_a_message_and_leaves_the_state(fmus):  # noqa: F811
+    """The solver is made to fail by replacing the integrator of the FMU's own
+    vendored core for one step (the host's stz_core is a different module)."""
+    p = resolve(overrides={"n_cells": N_CELLS})
+    s = host.load(fmus.gouge, "solver", start_values(p))
+    layer_module = sys.modules[f"stzgouge_{fmus.source_hash}_code.stz_core.layer"]
+    original = layer_module.GougeLayer.integrate
+
+    def failing(self, *args, **kwargs):
+        raise layer_module.SolverError("integrator failed at t = 0 s: injected for the test")
+
+    try:
+        _run(s, 0.0, 4)
+        before = s.get_reals(OUTPUT_NAMES)
+        layer_module.GougeLayer.integrate = failing
+        try:
+            with pytest.raises(FMICallException) as exc:
+                s.fmu.doStep(4 * DT, DT)
+        finally:
+            layer_module.GougeLayer.integrate = original
+        assert exc.value.status == fmi2Discard
+        assert "injected for the test" in s.messages("discard")[-1]
+        assert s.get_reals(OUTPUT_NAMES) == before
+        after = _run(s, 4 * DT, 4)
+    finally:
+        s.close()
+    ref = step_core(p, np.arange(9) * DT, steps=[DT] * 8)
+    for i, n in enumerate(OUTPUT_NAMES):
+        assert_close(after[:, i], ref[n][5:], 1e-10, n)
