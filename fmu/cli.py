@@ -26,8 +26,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="a gouge parameter (repeatable; 'stz params' lists them)")
     c.add_argument("--loader", dest="loader", action="append", default=[], metavar="NAME=VALUE",
-                   help="a loader parameter: load_velocity (m/s), block_mass (kg/m^2), stiffness (Pa/m); "
-                        "thickness is the gouge's")
+                   help="a loader parameter: load_velocity (m/s), block_mass (kg/m^2), stiffness (Pa/m), "
+                        "initial_velocity_fraction (1); thickness is the gouge's")
     c.add_argument("--stop-time", type=float, default=None, metavar="S",
                    help="end time, s (default: the FMU's DefaultExperiment)")
     c.add_argument("--step", type=float, default=None, metavar="S",
