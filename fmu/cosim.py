@@ -105,9 +105,15 @@ def cosimulate(
     preset = gv.pop("preset", None)
     resolved = registry.resolve(preset=preset, overrides=gv)
     lv = loader_start_values(resolved, loader_values or {})
-    gouge = host.load(gouge_fmu, "gouge", initialize=False)
+    try:
+        gouge = host.load(gouge_fmu, "gouge", initialize=False)
+    except host.InstantiationError as exc:
+        raise CosimError(str(exc)) from None
     try:
         loader = host.load(loader_fmu, "loader", initialize=False)
+    except host.InstantiationError as exc:
+        gouge.close()
+        raise CosimError(str(exc)) from None
     except BaseException:
         gouge.close()
         raise

@@ -30,6 +30,10 @@ from fmpy.logging import addLoggerProxy
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
+class InstantiationError(RuntimeError):
+    """fmi2Instantiate failed; the message includes what the FMU logged."""
+
+
 @dataclass
 class LogRecord:
     """One message the FMU logged: status name, category and text."""
@@ -138,7 +142,7 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
         _LOGS.pop(key, None)
         shutil.rmtree(unzip_dir, ignore_errors=True)
         logged = "; ".join(r.message for r in slave.log) or "nothing logged"
-        raise RuntimeError(f"could not instantiate {Path(path).name}: {exc}: {logged}") from None
+        raise InstantiationError(f"could not instantiate {Path(path).name}: {exc}: {logged}") from None
     fmu.setupExperiment(startTime=start_time)
     if start:
         slave.set(start)

@@ -11,7 +11,7 @@ from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, start_values, step_co
 
 from fmu import host
 from stz_core.loading import LoadingHistory, Schedule
-from stz_core.registry import resolve
+from stz_core.registry import PRESETS, resolve
 from stz_core.run import run
 from stz_core.scenarios import get
 
@@ -189,3 +189,25 @@ def test_tiny_steps_down_to_1e_15_s(fmus):  # noqa: F811
     strain = got[:, OUTPUT_NAMES.index("strain")]
     expected = float(p["strain_rate"]) * 1e-15
     assert abs((strain[-1] - strain[-2]) - expected) < 1e-3 * expected
+
+
+def test_preset_and_overrides_resolve_as_in_the_core(fmus):  # noqa: F811
+    """``preset`` selects a registry preset; parameters set to non-default
+    values override it (as ``resolve(preset, overrides)`` does)."""
+    steps = [1e-4] * 10
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    for preset in sorted(PRESETS):
+        overrides = {"n_cells": N_CELLS, "pressure": 30e6}
+        p = resolve(preset=preset, overrides=overrides)
+        s = host.load(fmus.gouge, preset, {**overrides, "preset": preset})
+        try:
+            used = s.get_reals(["A", "B", "pressure"])
+            for k, h in enumerate(steps):
+                s.fmu.doStep(times[k], h)
+            got = s.get_reals(OUTPUT_NAMES)
+        finally:
+            s.close()
+        assert used == [p["A"], p["B"], 30e6]
+        ref = step_core(p, times, steps=steps)
+        for value, name in zip(got, OUTPUT_NAMES, strict=True):
+            assert_close([value], ref[name][-1:], 1e-10, f"{preset}: {name}")
