@@ -13,11 +13,17 @@ thickness exactly, and the only coupling error is that the gouge stress is
 held over the loader's step, O(dt).  The loader goes first because its output
 does not depend on its current input (inertia), so there is no algebraic loop
 and no iteration is needed.
+
+The loader integrates the spring exactly but not the layer's elasticity, and
+explicit coupling cannot damp the block's oscillation, so the step must
+resolve its period 2 pi sqrt(M / (k + G/h)): :func:`check_step` requires
+:data:`MIN_STEPS_PER_PERIOD` steps per period.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +52,31 @@ COLUMNS: tuple[tuple[str, str], ...] = (
 
 GOUGE_COLUMNS = ("shear_stress", "slip", "strain", "localization_fraction", "mu")
 LOADER_COLUMNS = ("load_position", "position", "velocity", "spring_stress", "strain_rate")
+
+
+#: Communication steps that cosimulate requires per period of the block's free
+#: oscillation.  Explicit coupling cannot damp that oscillation: at two steps
+#: per period (w dt = pi) the held gouge stress drives it in resonance and the
+#: run diverges; five and ten steps per period were stable in all our runs.
+MIN_STEPS_PER_PERIOD = 10
+
+
+def block_period(gouge_params: Mapping[str, Any], loader: Mapping[str, float]) -> float:
+    """Period (s) of the block's free oscillation on the spring and the elastic
+    layer, 2 pi sqrt(M / (k + G / h))."""
+    layer_stiffness = float(gouge_params["shear_modulus"]) / float(gouge_params["thickness"])
+    return 2.0 * math.pi * math.sqrt(loader["block_mass"] / (loader["stiffness"] + layer_stiffness))
+
+
+def check_step(step: float, gouge_params: Mapping[str, Any], loader: Mapping[str, float]) -> None:
+    """Refuse a communication step that does not resolve the block's oscillation."""
+    period = block_period(gouge_params, loader)
+    if step > period / MIN_STEPS_PER_PERIOD:
+        raise ParameterError(
+            f"communication step {step:g} s is too long: the block oscillates with period "
+            f"2 pi sqrt(block_mass / (stiffness + shear_modulus / thickness)) = {period:.3g} s; use a "
+            f"step of at most {period / MIN_STEPS_PER_PERIOD:.3g} s, a heavier block or a softer spring"
+        )
 
 
 class CosimError(RuntimeError):
@@ -123,6 +154,7 @@ def cosimulate(
         dt = float(step_size if step_size is not None else de.stepSize)
         if not (dt > 0.0 and t_end > 0.0):
             raise ParameterError(f"stop time {t_end!r} s and step size {dt!r} s must be positive")
+        check_step(dt, resolved, lv)
         start = {**gv, **({"preset": preset} if preset is not None else {})}
         _call(gouge, "setting start values", lambda: gouge.set(start))
         _call(loader, "setting start values", lambda: loader.set(lv))

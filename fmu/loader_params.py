@@ -29,8 +29,9 @@ _PARAMETERS: tuple[Any, ...] = (
         minimum=0.0, maximum=1e4,
     ),
     Parameter(
-        "block_mass", "M", "kg/m^2", 1e3,
-        "mass of the slider block per unit area of the layer", "model",
+        "block_mass", "M", "kg/m^2", 1e5,
+        "mass of the slider block per unit area of the layer (the default gives the default spring a "
+        "period 2 pi sqrt(M/k) of 2 ms, 20 default communication steps)", "model",
         minimum=0.0, maximum=1e12, min_inclusive=False,
     ),
     Parameter(

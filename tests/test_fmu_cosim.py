@@ -57,8 +57,11 @@ def _stiff_error(fmus, stiffness: float) -> float:  # noqa: F811
     p = resolve(overrides={"n_cells": N_CELLS})
     rate = float(p["strain_rate"])
     h = float(p["thickness"])
+    # a block heavy enough that the step resolves its oscillation (20 steps per period)
+    mass = (stiffness + float(p["shear_modulus"]) / h) * (20 * DT / (2 * math.pi)) ** 2
     res = cosimulate(fmus.gouge, fmus.loader, {"n_cells": N_CELLS},
-                     {"stiffness": stiffness, "load_velocity": h * rate}, stop_time=5e-3, step_size=DT)
+                     {"stiffness": stiffness, "block_mass": mass, "load_velocity": h * rate},
+                     stop_time=5e-3, step_size=DT)
     # kinematics of the coupling: the gouge shears by the block displacement / h
     assert_close(res["strain"], res["position"] / h, 1e-12, "strain")
     direct = step_core(p, res["time"])
@@ -75,7 +78,7 @@ def test_stiff_spring_cosimulation_reproduces_the_direct_constant_rate_run(fmus)
     assert err_stiff <= compliance / 1e14
     err_soft = _stiff_error(fmus, 1e12)
     assert err_soft <= compliance / 1e12
-    assert 30.0 < err_soft / err_stiff < 300.0  # the error goes as 1/k
+    assert err_soft / err_stiff == pytest.approx(100.0, rel=0.1)  # the error goes as 1/k
 
 
 def test_ssp_system_runs_with_fmpy(fmus):  # noqa: F811
@@ -153,6 +156,7 @@ def test_cli_cosim_writes_csv_and_figure(fmus, tmp_path):  # noqa: F811
 @pytest.mark.parametrize(
     ("args", "message"),
     [(["--loader", "stiffness=-5"], "'stiffness'"), (["--loader", "mass=3"], "unknown loader parameter"),
+     (["--step", "1e-3"], "too long: the block oscillates with period"), (["--step", "-1"], "--step"),
      (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge")],
 )
 def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, capsys, args, message):  # noqa: F811
