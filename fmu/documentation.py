@@ -115,5 +115,8 @@ it over the same step shears by exactly the block displacement / thickness.  The
 <code>initial_velocity_fraction</code> times the load point's velocity, with the spring unstretched.
 Connect <code>strain_rate</code> to the gouge's
 input and the gouge's <code>shear_stress</code> to this FMU's input; with the block's inertia there is
-no algebraic loop.</p>
+no algebraic loop.  The communication step must resolve the block's free oscillation, of period
+2 pi sqrt(block_mass / (stiffness + G / thickness)) with G the gouge's shear modulus: explicit
+coupling cannot damp it, and at two steps per period the held stress drives it in resonance.  Use
+at least ten steps per period (the <code>stz cosim</code> command enforces this).</p>
 """

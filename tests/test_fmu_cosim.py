@@ -140,9 +140,10 @@ def test_cli_build_writes_both_fmus_and_the_ssp(tmp_path, capsys):
     assert "StzGouge.fmu" in capsys.readouterr().out
 
 
-def test_cli_cosim_writes_csv_and_figure(fmus, tmp_path):  # noqa: F811
+def test_cli_cosim_writes_csv_and_figure(tmp_path):
     out = tmp_path / "run"
-    argv = ["cosim", "--fmu-dir", str(fmus.gouge.parent), "--set", f"n_cells={N_CELLS}",
+    # without --fmu-dir the command builds the FMUs afresh
+    argv = ["cosim", "--set", f"n_cells={N_CELLS}",
             "--loader", "stiffness=1e11", "--stop-time", "2e-3", "--step", "1e-4", "--out", str(out)]
     assert main(argv) == 0
     with open(out / "cosim.csv") as f:
