@@ -112,6 +112,8 @@ class Dispatcher:
             self.pool.start(job)
 
     def _handle(self, kind: str, run_id: str, payload: object) -> None:
+        if kind in ("done", "failed"):
+            self._wake.set()  # a slot is free: look at the queue on this turn
         if kind == "started":
             self.store.mark_started(run_id, float(payload))  # type: ignore[arg-type]
         elif kind == "progress":
@@ -137,6 +139,7 @@ class Dispatcher:
             if now - t0 > limit:
                 self.pool.stop(run_id)
                 self._running.pop(run_id, None)
+                self._wake.set()
                 self.store.finish(
                     run_id,
                     status="failed",
@@ -154,3 +157,4 @@ class Dispatcher:
                 self._running.pop(req.run_id, None)
             req.result = self.store.finish(req.run_id, status="cancelled", error=None)
             req.done.set()
+            self._wake.set()

@@ -223,9 +223,12 @@ class DaskPool:
         from .runner import write
 
         t0 = time.perf_counter()
+        job = self.jobs.get(rid)
+        if job is None:  # cancelled meanwhile: its result is dropped
+            return
         try:
             result = fut.result()
-            info = result if self.runner == "stub" else write(self.jobs[rid], result)
+            info = result if self.runner == "stub" else write(job, result)
             if self.runner != "stub":
                 info["run_time_s"] = result.wall_time + (time.perf_counter() - t0)
             info["finished_at"] = time.time()

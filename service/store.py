@@ -13,6 +13,7 @@ import math
 import sqlite3
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -104,6 +105,8 @@ class Store:
         self._live: dict[str, float] = {}
         self._live_written: dict[str, float] = {}
         self._interval = progress_write_interval_s
+        #: Serialised public records of ended runs (they never change), by id.
+        self.public_cache: OrderedDict[str, bytes] = OrderedDict()
         with self._write_lock:
             self._conn().executescript(SCHEMA)
 

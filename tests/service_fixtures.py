@@ -27,6 +27,16 @@ from service import Settings, create_app
 #: A run small enough for tests: about a second with its figures.
 TINY = {"n_cells": 30, "strain_end": 0.5}
 TERMINAL = ("succeeded", "failed", "cancelled")
+#: A model run that takes minutes (tight tolerances, exact yield kink, fine grid): for cancelling.
+LONG = {
+    "n_cells": 2000,
+    "strain_end": 20.0,
+    "strain_rate": 100.0,
+    "rho": 0.0,
+    "rtol": 1e-10,
+    "atol": 1e-13,
+    "rho_floor": 0.0,
+}
 
 
 @contextlib.contextmanager

@@ -10,7 +10,7 @@ import time
 import urllib.request
 
 import pytest
-from service_fixtures import TINY, Server, pid_alive, server
+from service_fixtures import LONG, TINY, Server, pid_alive, server
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -52,7 +52,7 @@ def test_end_to_end_real_run(tmp_path):
 
 def test_cancel_really_stops_a_running_model_run(tmp_path):
     with server(tmp_path / "data", "--workers", "1") as s:
-        big = {"parameters": {"n_cells": 2000, "strain_end": 20.0, "strain_rate": 10.0, "rho": 0.0}}
+        big = {"parameters": LONG}
         rec = s.post("/runs", big)[1]
         s.wait(rec["id"], ("running",))
         pid = next(w["pid"] for w in s.get("/health")[1]["worker_slots"] if w["run_id"] == rec["id"])

@@ -25,6 +25,7 @@ MEDIA = {
     ".npz": "application/octet-stream",
     ".json": "application/json",
 }
+JSON = "application/json"
 #: Seconds between two looks at a run while streaming its events.
 EVENT_POLL_S = 0.2
 HEARTBEAT_S = 15.0
@@ -43,14 +44,12 @@ HEARTBEAT_S = 15.0
     },
 )
 def create_run(
-    body: RunCreate, response: Response, store: StoreDep, dispatcher: DispatcherDep, settings: SettingsDep
-) -> RunPublic:
+    body: RunCreate, store: StoreDep, dispatcher: DispatcherDep, settings: SettingsDep
+) -> Response:
     rec, created = service.submit_run(request=body, store=store, dispatcher=dispatcher, settings=settings)
-    response.headers["Location"] = f"/runs/{rec.id}"
-    response.headers["X-Run-Reused"] = "false" if created else "true"
-    if not created and rec.status == RunStatus.succeeded.value:
-        response.status_code = 200
-    return service.to_public(rec)
+    status = 200 if not created and rec.status == RunStatus.succeeded.value else 202
+    headers = {"Location": f"/runs/{rec.id}", "X-Run-Reused": "false" if created else "true"}
+    return Response(service.public_json(rec=rec, store=store), status, headers, media_type=JSON)
 
 
 @router.get("", response_model=RunList, summary="list runs, newest first")
@@ -73,8 +72,8 @@ def list_runs(
 
 
 @router.get("/{run_id}", response_model=RunPublic, responses=ERRORS, summary="a run's status and record")
-async def get_run(run_id: RunId, store: StoreDep) -> RunPublic:
-    return service.to_public(service.get_run(run_id=run_id, store=store))
+async def get_run(run_id: RunId, store: StoreDep) -> Response:
+    return Response(service.public_json(run_id=run_id, store=store), media_type=JSON)
 
 
 @router.delete(

@@ -145,6 +145,26 @@ def result_file(*, run_id: str, name: FigureFile | DataFile, store: Store, setti
     return path
 
 
+#: Most ended runs whose public JSON is kept in memory.
+PUBLIC_CACHE_SIZE = 10_000
+
+
+def public_json(*, rec: RunRecord | None = None, run_id: str | None = None, store: Store) -> bytes:
+    """The public record as JSON bytes; an ended run's is serialised once and kept."""
+    key = rec.id if rec is not None else run_id
+    cached = store.public_cache.get(key) if key is not None else None
+    if cached is not None:
+        return cached
+    if rec is None:
+        rec = get_run(run_id=str(run_id), store=store)
+    data = to_public(rec).model_dump_json().encode()
+    if RunStatus(rec.status) in TERMINAL:
+        store.public_cache[rec.id] = data
+        while len(store.public_cache) > PUBLIC_CACHE_SIZE:
+            store.public_cache.popitem(last=False)
+    return data
+
+
 def to_public(rec: RunRecord):
     """The API form of a record, with its links."""
     from ..schemas.runs import RunLinks, RunPublic, RunTimings
