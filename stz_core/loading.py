@@ -112,12 +112,22 @@ class LoadingHistory:
 
 
 def strain_at_time(rate: Schedule, t: float) -> float:
-    """Imposed strain at time t: the exact integral of the piecewise-linear rate."""
-    knots = np.array([x for x in rate.times if x < t] + [t], dtype=float)
-    if knots[0] > 0.0:
-        knots = np.concatenate([[0.0], knots])
-    vals = np.interp(knots, rate.times, rate.values)
-    return float(np.sum(0.5 * (vals[1:] + vals[:-1]) * np.diff(knots)))
+    """Imposed strain at time t: the exact integral of the piecewise-linear rate
+    from 0, knot interval by knot interval (a repeated knot time is a step)."""
+    ts, vs = rate.times, rate.values
+    total = vs[0] * max(0.0, min(t, ts[0]))
+    for i in range(len(ts) - 1):
+        a, b = ts[i], ts[i + 1]
+        if t <= a:
+            break
+        if b <= a:
+            continue
+        hi = min(t, b)
+        v_hi = vs[i] + (vs[i + 1] - vs[i]) * (hi - a) / (b - a)
+        total += 0.5 * (vs[i] + v_hi) * (hi - a)
+    if t > ts[-1]:
+        total += vs[-1] * (t - max(ts[-1], 0.0))
+    return float(total)
 
 
 def time_at_strain(rate: Schedule, strain: float) -> float:

@@ -21,6 +21,14 @@ def test_strain_is_the_exact_integral_of_a_piecewise_linear_rate():
     assert time_at_strain(Schedule.constant(100.0), 0.5) == 0.005
 
 
+def test_a_repeated_knot_is_a_step_in_the_rate():
+    rate = Schedule((0.0, 1e-3, 1e-3, 2e-3), (100.0, 100.0, 300.0, 300.0))
+    assert strain_at_time(rate, 1e-3) == pytest.approx(0.1, rel=1e-12)
+    assert strain_at_time(rate, 2e-3) == pytest.approx(0.4, rel=1e-12)
+    assert strain_at_time(rate, 3e-3) == pytest.approx(0.7, rel=1e-12)
+    assert time_at_strain(rate, 0.4) == pytest.approx(2e-3, rel=1e-12)
+
+
 def test_vibration_episode_becomes_a_trapezoid_in_time():
     h = LoadingHistory.with_episodes(
         Schedule.constant(100.0), 0.0, [VibrationEpisode(0.5, 1.5, 5e-4, 0.1)]
