@@ -8,7 +8,7 @@ schedule through the imposed strain-time relation.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +109,20 @@ class LoadingHistory:
     def inputs(self, t: float) -> tuple[float, float]:
         """(strain rate, rho) at time t."""
         return self.strain_rate(t), self.rho(t)
+
+    def piece(self, a: float, b: float) -> Callable[[float], tuple[float, float]]:
+        """The inputs on the smooth piece [a, b] (no knot inside) as one linear
+        function, extended to its ends by continuity: at a step (a repeated knot
+        time) each side of the step sees its own limit."""
+        t1, t2 = a + (b - a) / 3.0, a + 2.0 * (b - a) / 3.0
+        g1, r1 = self.inputs(t1)
+        g2, r2 = self.inputs(t2)
+        gs, rs = (g2 - g1) / (t2 - t1), (r2 - r1) / (t2 - t1)
+
+        def inputs(t: float) -> tuple[float, float]:
+            return g1 + gs * (t - t1), max(0.0, r1 + rs * (t - t1))
+
+        return inputs
 
 
 def strain_at_time(rate: Schedule, t: float) -> float:

@@ -95,7 +95,7 @@ def run(
             continue
         sel = np.nonzero((t_out > a) & (t_out <= b))[0]
         chunk = t_out[sel]
-        y, hint, got = layer.integrate(y, a, b, loading.inputs, hint, chunk, on_step)
+        y, hint, got = layer.integrate(y, a, b, loading.piece(a, b), hint, chunk, on_step)
         if got is not None and sel.size:
             samples[sel] = got
     if progress is not None:

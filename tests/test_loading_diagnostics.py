@@ -96,3 +96,13 @@ def test_stress_drops_on_a_sawtooth():
     # noise below the threshold is not an event
     g = np.random.default_rng(0)
     assert dg.stress_drops(e, 1.0 + 1e-4 * g.standard_normal(e.size), 1e-2) == []
+
+
+def test_run_through_a_rate_step_integrates_each_side_with_its_own_rate():
+    p = resolve(overrides={"n_cells": 24, "strain_end": 0.06, "output_interval": 0.01, "rho": 0.0})
+    rate = Schedule((0.0, 1e-4, 1e-4), (100.0, 100.0, 300.0))
+    r = run(p, LoadingHistory(rate, Schedule.constant(0.0)))
+    # elastic: mu = (G/p) strain with strain = 0.01 at the step, then 300/s
+    np.testing.assert_allclose(r["strain"], np.arange(7) * 0.01, rtol=1e-6, atol=1e-10)
+    np.testing.assert_allclose(r["mu"], 109 / 40 * r["strain"], rtol=1e-5, atol=1e-12)
+    assert r["time"][-1] == pytest.approx(1e-4 + 0.05 / 300.0, rel=1e-12)
