@@ -35,7 +35,13 @@ HIT_TARGET_MS = 50.0
 
 
 async def _client(
-    host: str, port: int, requests: list[bytes], deadline: float, out: list[float], interval: float
+    host: str,
+    port: int,
+    requests: list[bytes],
+    deadline: float,
+    out: list[float],
+    interval: float,
+    server_times: list[float] | None = None,
 ) -> None:
     reader, writer = await asyncio.open_connection(host, port)
     try:
@@ -49,8 +55,11 @@ async def _client(
             status = int(head.split(b" ", 2)[1])
             length = 0
             for line in head.split(b"\r\n"):
-                if line.lower().startswith(b"content-length:"):
+                low = line.lower()
+                if low.startswith(b"content-length:"):
                     length = int(line.split(b":", 1)[1])
+                elif low.startswith(b"server-timing:") and server_times is not None:
+                    server_times.append(float(low.split(b"dur=", 1)[1]) / 1e3)
             await reader.readexactly(length)
             out.append(time.perf_counter() - t0)
             if interval > 0:
@@ -70,7 +79,13 @@ def _request(method: str, path: str, body: dict | None = None) -> bytes:
 
 
 def load(
-    server: Server, raw: bytes, clients: int, per_client: int, time_limit: float, interval: float = 0.0
+    server: Server,
+    raw: bytes,
+    clients: int,
+    per_client: int,
+    time_limit: float,
+    interval: float = 0.0,
+    server_times: list[float] | None = None,
 ) -> list[float]:
     """Latencies (s) of ``clients`` x ``per_client`` identical requests; each client waits
     ``interval`` s from one request to the next (0: back to back)."""
@@ -80,7 +95,9 @@ def load(
         deadline = time.monotonic() + time_limit
         tasks = []
         for _k in range(clients):  # started one after another, spread over one interval
-            coro = _client("127.0.0.1", server.port, [raw] * per_client, deadline, out, interval)
+            coro = _client(
+                "127.0.0.1", server.port, [raw] * per_client, deadline, out, interval, server_times
+            )
             tasks.append(asyncio.create_task(coro))
             await asyncio.sleep(interval / clients if interval else 0)
         await asyncio.gather(*tasks)
@@ -153,8 +170,10 @@ def main() -> None:
             load(s, _request("GET", f"/runs/{rid}"), 5, 20, 10)  # warm-up
             get, post = _request("GET", f"/runs/{rid}"), _request("POST", "/runs", body)
             load_before = os.getloadavg()[0]
-            polls = load(s, get, args.pollers, args.polls, args.time_limit, args.interval)
-            hits = load(s, post, args.pollers, args.polls, args.time_limit, args.interval)
+            poll_app: list[float] = []
+            hit_app: list[float] = []
+            polls = load(s, get, args.pollers, args.polls, args.time_limit, args.interval, poll_app)
+            hits = load(s, post, args.pollers, args.polls, args.time_limit, args.interval, hit_app)
             polls_flat = load(s, get, args.pollers, args.polls, args.time_limit)
             hits_flat = load(s, post, args.pollers, args.polls, args.time_limit)
         finally:
@@ -177,6 +196,8 @@ def main() -> None:
     for name, xs, target in (
         (f"status poll GET /runs/{{id}}, {paced}", polls, POLL_TARGET_MS),
         (f"identical request POST /runs (cache hit), {paced}", hits, HIT_TARGET_MS),
+        (f"status poll, time in the service (Server-Timing), {paced}", poll_app, POLL_TARGET_MS),
+        (f"identical request, time in the service (Server-Timing), {paced}", hit_app, HIT_TARGET_MS),
         (f"status poll GET /runs/{{id}}, {flat}", polls_flat, POLL_TARGET_MS),
         (f"identical request POST /runs (cache hit), {flat}", hits_flat, HIT_TARGET_MS),
     ):

@@ -8,6 +8,7 @@ them.
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
@@ -22,7 +23,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from .dispatcher import Dispatcher
-from .middleware import BodySizeLimit
+from .middleware import BodySizeLimit, IdenticalSubmitCache, ServerTiming
 from .pool import DaskPool, LocalPool
 from .routes import meta, page, runs, steady
 from .routes.page import STATIC
@@ -91,6 +92,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.store = store
         app.state.dispatcher = dispatcher
         app.state.recovered = counts
+        # the objects made at start-up (modules, models, schemas) live as long as the process:
+        # moving them out of the collector's reach keeps full collections short
+        gc.collect()
+        gc.freeze()
         try:
             yield
         finally:
@@ -150,5 +155,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in (meta, runs, steady, page):
         app.include_router(module.router)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    app.add_middleware(IdenticalSubmitCache)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(ServerTiming)
     return app

@@ -79,6 +79,10 @@ def test_submit_poll_fetch_and_reuse(api):
     again = api.post("/runs", json=req)
     assert again.status_code == 200 and again.json()["id"] == rec["id"]
     assert again.headers["x-run-reused"] == "true"
+    # the same bytes again are answered from the identical-request cache, with the same answer
+    third = api.post("/runs", json=req)
+    assert third.status_code == 200 and third.json() == again.json()
+    assert third.headers["location"] == again.headers["location"] and third.headers["x-run-reused"] == "true"
     # the same resolved parameters spelled differently are the same request
     spelled = api.post(
         "/runs",

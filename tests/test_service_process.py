@@ -70,7 +70,7 @@ def test_cancel_really_stops_a_running_model_run(tmp_path):
 
 def test_kill9_and_restart_lose_nothing(tmp_path):
     data = tmp_path / "data"
-    s = Server(data, "--workers", "1", "--runner", "stub", "--stub-delay", "0.6").start()
+    s = Server(data, "--workers", "1", "--runner", "stub", "--stub-delay", "1.0").start()
     try:
         ids = [s.post("/runs", {"parameters": {**TINY, "n_cells": 30 + i}})[1]["id"] for i in range(5)]
         s.wait(ids[0], ("succeeded",))
