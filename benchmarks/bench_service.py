@@ -158,6 +158,7 @@ def main() -> None:
     ap.add_argument("--polls", type=int, default=40, help="requests per poller")
     ap.add_argument("--runs", type=int, default=12, help="model runs per throughput measurement")
     ap.add_argument("--interval", type=float, default=0.1, help="seconds between one poller's requests")
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved throughput measurements (median)")
     ap.add_argument("--time-limit", type=float, default=60.0, help="seconds per latency phase at most")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bench-service-"))
@@ -178,16 +179,19 @@ def main() -> None:
             hits_flat = load(s, post, args.pollers, args.polls, args.time_limit)
         finally:
             s.stop()
-        one = throughput(1, args.runs, root, 600)
-        many = throughput(args.workers, args.runs, root, 600)
-        core = core_alone(max(3, args.runs // 2), root)
+        ones, manys, cores = [], [], []
+        for k in range(args.repeats):  # interleaved, so a change in the machine's load hits both alike
+            cores.append(core_alone(max(3, args.runs // 2), root / f"core-{k}"))
+            ones.append(throughput(1, args.runs, root / f"one-{k}", 600))
+            manys.append(throughput(args.workers, args.runs, root / f"many-{k}", 600))
+        one, many = statistics.median(ones), statistics.median(manys)
     finally:
         shutil.rmtree(root, ignore_errors=True)
 
     ratio = many / one
     print(
         f"`python benchmarks/bench_service.py --workers {args.workers} --pollers {args.pollers} "
-        f"--polls {args.polls} --runs {args.runs}`, {time.strftime('%Y-%m-%d')}:\n"
+        f"--polls {args.polls} --runs {args.runs} --repeats {args.repeats}`, {time.strftime('%Y-%m-%d')}:\n"
     )
     print("| measurement | requests | p50 (ms) | p95 (ms) | p99 (ms) | target | met |")
     print("|---|---|---|---|---|---|---|")
@@ -208,12 +212,17 @@ def main() -> None:
         )
     print()
     print(
-        f"| runs of n_cells {RUN['n_cells']}, strain {RUN['strain_end']} (with png+svg figures) | runs/min |"
+        f"| {args.runs} runs of n_cells {RUN['n_cells']}, strain {RUN['strain_end']} (png+svg figures) "
+        f"| median runs/min | each of {args.repeats} |"
     )
-    print("|---|---|")
-    print(f"| core alone (run + write_run in one process) | {core:.1f} |")
-    print(f"| service, 1 worker | {one:.1f} |")
-    print(f"| service, {args.workers} workers | {many:.1f} |")
+    print("|---|---|---|")
+    rows = (
+        ("core alone (run + write_run in one process)", cores),
+        ("service, 1 worker", ones),
+        (f"service, {args.workers} workers", manys),
+    )
+    for name, xs in rows:
+        print(f"| {name} | {statistics.median(xs):.1f} | {', '.join(f'{x:.0f}' for x in xs)} |")
     target = 0.8 * args.workers
     print(
         f"\n{args.workers} workers / 1 worker = {ratio:.2f} (target >= {target:.2f}: "

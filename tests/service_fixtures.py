@@ -92,6 +92,7 @@ class Server:
             str(self.data_dir),
             *self.args,
         ]
+        self.log.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(self.log, "ab")
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
         deadline = time.monotonic() + timeout
