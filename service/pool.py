@@ -77,28 +77,31 @@ class LocalPool:
         sentinels = {s.process.sentinel: s for s in self.slots}
         ready = wait([*conns, *sentinels], timeout)
         events: list[Event] = []
-        dead: list[_Slot] = []
+        dead: dict[int, _Slot] = {}
         for obj in ready:
-            if obj in conns:
-                slot = conns[obj]
-                try:
-                    while slot.conn.poll():
-                        kind, run_id, payload = slot.conn.recv()
-                        if kind == "ready":
-                            continue
-                        if kind in ("done", "failed") and slot.run_id == run_id:
-                            slot.run_id = None
-                        events.append((kind, run_id, payload))
-                except (EOFError, OSError):
-                    dead.append(slot)
-            else:
-                dead.append(sentinels[obj])
-        for slot in set(map(id, dead)):
-            s = next(x for x in self.slots if id(x) == slot)
-            if s.run_id is not None:
-                code = s.process.exitcode
-                events.append(("failed", s.run_id, {"error": f"the worker process died (exit code {code})"}))
-            self._replace(s)
+            slot = conns.get(obj)  # type: ignore[call-overload]
+            if slot is None:
+                slot = sentinels[obj]  # type: ignore[index]
+                dead[id(slot)] = slot
+                continue
+            try:
+                while slot.conn.poll():
+                    kind, run_id, payload = slot.conn.recv()
+                    if kind == "ready":
+                        continue
+                    if kind in ("done", "failed") and slot.run_id == run_id:
+                        slot.run_id = None
+                    events.append((kind, run_id, payload))
+            except (EOFError, OSError):
+                dead[id(slot)] = slot
+        for slot in dead.values():
+            if slot.run_id is not None:
+                slot.process.join(1.0)  # the pipe may close before the process is reaped
+                code = slot.process.exitcode
+                events.append(
+                    ("failed", slot.run_id, {"error": f"the worker process died (exit code {code})"})
+                )
+            self._replace(slot)
         return events
 
     def _replace(self, slot: _Slot) -> None:

@@ -369,3 +369,22 @@ def test_page_is_served(api):
     assert "/static/app.js" in r.text
     js = api.get("/static/app.js")
     assert js.status_code == 200 and "EventSource" in js.text
+
+
+def test_a_worker_that_dies_fails_its_run_and_is_replaced(tmp_path):
+    import os
+    import signal
+
+    with client(tmp_path, stub_delay_s=30.0) as c:
+        rid = c.post("/runs", json={"parameters": TINY}).json()["id"]
+        wait_for(c, rid, ("running",))
+        pid = c.get("/health").json()["worker_slots"][0]["pid"]
+        os.kill(pid, signal.SIGKILL)
+        rec = wait_for(c, rid, timeout=20)
+        assert rec["status"] == "failed" and "worker process died (exit code -9)" in rec["error"]
+        health = c.get("/health").json()
+        assert health["worker_slots"][0]["pid"] != pid and health["status"] == "ok"
+        # the new worker takes the next run
+        other = c.post("/runs", json={"parameters": {**TINY, "n_cells": 33}}).json()["id"]
+        assert wait_for(c, other, ("running", "succeeded"))["status"] in ("running", "succeeded")
+        c.delete(f"/runs/{other}")

@@ -71,9 +71,11 @@ def request_key(*, params: dict, episodes: list[dict], version: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _retry_after(*, store: Store, settings: Settings, queued: int) -> int:
+def _retry_after(*, store: Store, settings: Settings) -> int:
+    """Seconds until a place in the queue is likely to free: one mean run time
+    (of the last succeeded runs) shared by the workers; at least 1."""
     mean = store.mean_run_time() or 5.0
-    return max(1, min(3600, math.ceil(mean * queued / settings.workers / 4)))
+    return max(1, min(3600, math.ceil(mean / settings.workers)))
 
 
 def submit_run(
@@ -92,7 +94,7 @@ def submit_run(
         if queued >= settings.max_queue:
             raise QueueFullError(
                 f"the queue is full ({queued} runs waiting); try again later",
-                _retry_after(store=store, settings=settings, queued=queued),
+                _retry_after(store=store, settings=settings),
             )
         rec = store.insert(
             run_id=uuid.uuid4().hex,
