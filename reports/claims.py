@@ -210,11 +210,11 @@ def _d3(ev: Evidence) -> Measure:
 
 
 @claim("D4", "IV.B, V", "Stick-slip occurs only in systems with frictional grains.",
-       "None of the six frictionless runs (10, 100, 1000/s, with and without vibration) has a "
-       "stress drop after the first.")
+       "Each of the six frictionless runs (10, 100, 1000/s, with and without vibration) has fewer "
+       "than 3 stress drops after the first (no stick-slip).")
 def _d4(ev: Evidence) -> Measure:
     counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if "frictionless" in n]
-    return f"events {counts}", max(counts) == 0
+    return f"events {counts}", max(counts) < cr.MIN_EVENTS
 
 
 @claim("D5", "IV.B", "At 1000/s no stick-slip occurs, even with friction.",

@@ -40,3 +40,15 @@ def test_scan_grid_varies_friction_stiffness_time_scale_and_thickness() -> None:
     assert len({over["xi0"] for _, over in grid}) == 3
     for _, over in grid:
         resolve("calibrated", over)  # every point is a valid parameter set
+
+
+def test_update_doc_replaces_only_the_generated_table(tmp_path) -> None:
+    doc = tmp_path / "calibration.md"
+    doc.write_text(f"intro\n{calibration.DOC_START}\nold table\n{calibration.DOC_END}\noutro\n")
+    assert calibration.update_doc(doc, "| new |")
+    assert doc.read_text() == f"intro\n{calibration.DOC_START}\n| new |\n{calibration.DOC_END}\noutro\n"
+    plain = tmp_path / "plain.md"
+    plain.write_text("no markers\n")
+    assert not calibration.update_doc(plain, "| new |")
+    assert plain.read_text() == "no markers\n"
+    assert not calibration.update_doc(tmp_path / "missing.md", "| new |")
