@@ -288,13 +288,26 @@ def test_events_stream_until_the_end(tmp_path):
         assert all(0.0 <= p <= 1.0 for p in progress)
 
 
-def test_a_failing_run_reports_its_error(tmp_path, monkeypatch):
-    # n_cells in range but a strain rate that the layer cannot load: the core refuses in the worker
+def test_a_zero_strain_rate_is_refused_at_submission(api):
+    r = api.post("/runs", json={"parameters": {**TINY, "strain_rate": 0.0}})
+    assert r.status_code == 422
+    (err,) = r.json()["detail"]
+    assert err["loc"] == ["body", "parameters", "strain_rate"] and "never reaches" in err["msg"]
+
+
+def test_a_failing_run_reports_its_error(tmp_path):
+    # a record the API would refuse (zero strain rate), put in the store directly: the worker raises
+    store = Store(tmp_path / "data" / "runs.sqlite")
+    params = {**_tiny_params(), "strain_rate": 0.0}
+    store.insert(
+        run_id="f" * 32, key="k", scenario=None, preset=None, request={}, params=params, code_version="x"
+    )
+    store.close()
     with client(tmp_path, runner="stz") as c:
-        rid = c.post("/runs", json={"parameters": {**TINY, "strain_rate": 0.0}}).json()["id"]
-        rec = wait_for(c, rid, timeout=60)
-        assert rec["status"] == "failed" and "ParameterError" in rec["error"]
-        assert rec["links"]["figures"] == {}
+        rec = wait_for(c, "f" * 32, timeout=60)
+        assert rec["status"] == "failed" and rec["error"].startswith("ParameterError: a zero strain rate")
+        assert rec["links"]["figures"] == {} and rec["attempts"] == 1
+        assert c.get(f"/runs/{'f' * 32}/summary.json").status_code == 409
 
 
 def test_restart_requeues_or_marks_interrupted(tmp_path):

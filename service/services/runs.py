@@ -62,6 +62,17 @@ def resolve_request(*, request: RunCreate, settings: Settings) -> tuple[dict, li
             f"limit {settings.max_outputs}; raise output_interval",
             ["parameters.output_interval"],
         )
+    try:  # the loading must reach strain_end (a zero strain rate never does)
+        from stz_core.loading import LoadingHistory
+        from stz_core.run import output_times
+
+        if request.scenario is not None:
+            loading = get_scenario(request.scenario).loading(params)
+        else:
+            loading = LoadingHistory.constant(float(params["strain_rate"]), float(params["rho"]))
+        output_times(loading, float(params["strain_end"]), float(params["output_interval"]))
+    except ParameterError as exc:
+        raise InvalidRequestError(str(exc), ["parameters.strain_rate"]) from None
     return params, episodes
 
 
