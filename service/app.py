@@ -36,6 +36,35 @@ from .store import Store
 log = logging.getLogger("service")
 
 
+class DataDirInUseError(RuntimeError):
+    """Another service instance holds the data dir."""
+
+
+def _lock_data_dir(settings: Settings):
+    """Hold an exclusive lock on ``DATA_DIR/service.lock`` while the service runs: two
+    instances on one data dir would both requeue each other's running runs. The
+    kernel drops the lock when the process ends, even by kill -9."""
+    import fcntl
+    import os
+
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    f = open(settings.data_dir / "service.lock", "a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        holder = f.read().strip() or "unknown"
+        f.close()
+        raise DataDirInUseError(
+            f"the data dir {settings.data_dir} is in use by another stz serve (pid {holder})"
+        ) from None
+    f.seek(0)
+    f.truncate()
+    f.write(f"{os.getpid()}\n")
+    f.flush()
+    return f
+
+
 def _recover(settings: Settings, store: Store) -> dict[str, int]:
     runs_dir = settings.runs_dir
     runs_dir.mkdir(parents=True, exist_ok=True)
@@ -83,6 +112,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        lock = _lock_data_dir(settings)
         store = Store(settings.database, progress_write_interval_s=settings.progress_write_interval_s)
         counts = _recover(settings, store)
         if any(counts.values()):
@@ -101,6 +131,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         finally:
             dispatcher.stop()
             store.close()
+            lock.close()
 
     app = FastAPI(
         title="STZ gouge service",

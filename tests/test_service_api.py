@@ -401,3 +401,19 @@ def test_a_worker_that_dies_fails_its_run_and_is_replaced(tmp_path):
         other = c.post("/runs", json={"parameters": {**TINY, "n_cells": 33}}).json()["id"]
         assert wait_for(c, other, ("running", "succeeded"))["status"] in ("running", "succeeded")
         c.delete(f"/runs/{other}")
+
+
+def test_one_service_per_data_dir(tmp_path):
+    from service.app import DataDirInUseError
+
+    with client(tmp_path) as c:
+        assert c.get("/health").status_code == 200
+        with pytest.raises(DataDirInUseError, match="in use by another stz serve"), client(tmp_path):
+            pass
+    with client(tmp_path) as c:  # free again once the first has stopped
+        assert c.get("/health").status_code == 200
+
+
+def test_server_timing_header(api):
+    r = api.get("/health")
+    assert r.headers["server-timing"].startswith("app;dur=")
