@@ -183,11 +183,17 @@ class DaskPool:
     kind = "dask"
 
     def __init__(self, address: str, n: int, runner: str) -> None:
-        from distributed import Client
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise RuntimeError("--scheduler needs dask[distributed]: pip install 'stz-gouge[dask]'") from exc
 
         self.n = n
         self.runner = runner
-        self.client = Client(address, timeout=10)
+        try:
+            self.client = Client(address, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            raise RuntimeError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         self.futures: dict[str, object] = {}
         self.jobs: dict[str, dict] = {}
         self._events: list[Event] = []
