@@ -7,10 +7,8 @@ from __future__ import annotations
 import pytest
 
 schemathesis = pytest.importorskip("schemathesis")
-from fastapi.testclient import TestClient  # noqa: E402
 from hypothesis import HealthCheck, settings  # noqa: E402
 from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
-from service_fixtures import TINY  # noqa: E402
 
 from service import Settings, create_app  # noqa: E402
 
@@ -31,13 +29,10 @@ def app(tmp_path_factory):
     patch = pytest.MonkeyPatch()
     patch.setattr("service.services.steady.steady_curves", _fake_curves)
     patch.setattr("stz_core.plotting.steady_figure", _fake_figure)
-    app = create_app(
+    # schemathesis runs the app's lifespan (store, pool, dispatcher) itself, once, for the test
+    yield create_app(
         Settings(data_dir=tmp_path_factory.mktemp("schema"), workers=1, runner="stub", max_queue=10_000)
     )
-    with TestClient(app) as c:  # runs the lifespan: store, pool and dispatcher live while the module runs
-        rid = c.post("/runs", json={"parameters": TINY}).json()["id"]
-        app.state.example_run = rid
-        yield app
     patch.undo()
 
 
