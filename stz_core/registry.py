@@ -9,7 +9,7 @@ default.
 Presets are named sets of overrides applied on top of the defaults, kept as
 data files ``presets/NAME.json`` that this module reads and validates.
 ``table1`` is Table I exactly as printed (the defaults themselves);
-``calibrated`` is the set found by the calibration (see ``docs/model.md``).
+``calibrated`` is the set found by the calibration (see ``docs/calibration.md``).
 """
 
 from __future__ import annotations
