@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from service_fixtures import Server
+from service_fixtures import LONG, Server
 
 #: A small model run: about a second with its figures.
 RUN = {"n_cells": 60, "strain_end": 1.0}
@@ -177,6 +177,12 @@ def main() -> None:
             hits = load(s, post, args.pollers, args.polls, args.time_limit, args.interval, hit_app)
             polls_flat = load(s, get, args.pollers, args.polls, args.time_limit)
             hits_flat = load(s, post, args.pollers, args.polls, args.time_limit)
+            # a run that is computing (its record is rebuilt on every poll; its worker uses a core)
+            busy = s.post("/runs", {"parameters": LONG})[1]["id"]
+            s.wait(busy, ("running",))
+            get_busy = _request("GET", f"/runs/{busy}")
+            polls_busy = load(s, get_busy, args.pollers, args.polls, args.time_limit, args.interval)
+            s.request("DELETE", f"/runs/{busy}")
         finally:
             s.stop()
         ones, manys, cores = [], [], []
@@ -202,6 +208,7 @@ def main() -> None:
         (f"identical request POST /runs (cache hit), {paced}", hits, HIT_TARGET_MS),
         (f"status poll, time in the service (Server-Timing), {paced}", poll_app, POLL_TARGET_MS),
         (f"identical request, time in the service (Server-Timing), {paced}", hit_app, HIT_TARGET_MS),
+        (f"status poll of a running run (its worker computing), {paced}", polls_busy, POLL_TARGET_MS),
         (f"status poll GET /runs/{{id}}, {flat}", polls_flat, POLL_TARGET_MS),
         (f"identical request POST /runs (cache hit), {flat}", hits_flat, HIT_TARGET_MS),
     ):
