@@ -1,16 +1,35 @@
 """Schemathesis against the service's OpenAPI schema, with the stub runner:
 generated valid and invalid requests must get documented, schema-conforming
-answers and never a server error."""
+answers and never a server error.
+
+The cases come from schemathesis's strategies and are run by Hypothesis
+directly (not through schemathesis's pytest plugin, whose hooks depend on
+pytest internals)."""
 
 from __future__ import annotations
+
+import tempfile
 
 import pytest
 
 schemathesis = pytest.importorskip("schemathesis")
-from hypothesis import HealthCheck, settings  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from schemathesis import GenerationMode  # noqa: E402
 from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
 
 from service import Settings, create_app  # noqa: E402
+
+#: The operations of the schema, read once at collection (building an app starts nothing), with
+#: whether they take any input that a negative case could get wrong.
+_PATHS = create_app(Settings(data_dir=tempfile.gettempdir())).openapi()["paths"]
+OPERATIONS = [(method.upper(), path) for path, item in _PATHS.items() for method in item]
+TAKES_INPUT = {
+    (method.upper(), path)
+    for path, item in _PATHS.items()
+    for method, op in item.items()
+    if op.get("parameters") or op.get("requestBody")
+}
+EXAMPLES = 25
 
 
 def _fake_curves(params, rates, cases):
@@ -24,27 +43,25 @@ def _fake_figure(path, rows, title=""):
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory):
+def api_schema(tmp_path_factory):
     # the steady-state maths and figures are stubbed like the runner: this test is about the HTTP layer
     patch = pytest.MonkeyPatch()
     patch.setattr("service.services.steady.steady_curves", _fake_curves)
     patch.setattr("stz_core.plotting.steady_figure", _fake_figure)
-    # schemathesis runs the app's lifespan (store, pool, dispatcher) itself, once, for the test
-    yield create_app(
+    app = create_app(
         Settings(data_dir=tmp_path_factory.mktemp("schema"), workers=1, runner="stub", max_queue=10_000)
     )
-    patch.undo()
+    # schemathesis runs the app's lifespan (store, pool, dispatcher) itself on the first call
+    yield schemathesis.openapi.from_asgi("/openapi.json", app)
+    try:
+        from schemathesis.python import asgi
+
+        asgi.shutdown_lifespans()
+    finally:
+        patch.undo()
 
 
-@pytest.fixture(scope="module")
-def api_schema(app):
-    return schemathesis.openapi.from_asgi("/openapi.json", app)
-
-
-schema = schemathesis.pytest.from_fixture("api_schema")
-
-
-def _check(case):
+def _check(case) -> None:
     excluded = []
     if case.method == "POST":
         # Cross-parameter rules (mu0 = A - B chi_hat > 0, output count, a reachable strain) are checked
@@ -53,7 +70,16 @@ def _check(case):
     case.call_and_validate(excluded_checks=excluded)
 
 
-@schema.parametrize()
-@settings(max_examples=25, deadline=None, database=None, suppress_health_check=list(HealthCheck))
-def test_api_conforms_to_its_schema(case):
-    _check(case)
+@pytest.mark.parametrize("mode", [GenerationMode.POSITIVE, GenerationMode.NEGATIVE], ids=lambda m: m.value)
+@pytest.mark.parametrize(("method", "path"), OPERATIONS, ids=[f"{m} {p}" for m, p in OPERATIONS])
+def test_api_conforms_to_its_schema(api_schema, method, path, mode):
+    if mode is GenerationMode.NEGATIVE and (method, path) not in TAKES_INPUT:
+        pytest.skip("no input to get wrong")
+    operation = api_schema[path][method]
+
+    @given(case=operation.as_strategy(generation_mode=mode))
+    @settings(max_examples=EXAMPLES, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    def run(case):
+        _check(case)
+
+    run()
