@@ -1,0 +1,1 @@
+"""The web page: plain HTML, JavaScript and CSS (package data, no build step)."""
