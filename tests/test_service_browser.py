@@ -7,10 +7,9 @@ import os
 import shutil
 from pathlib import Path
 
+import playwright.sync_api as playwright_api
 import pytest
 from service_fixtures import server
-
-playwright_api = pytest.importorskip("playwright.sync_api")
 
 CHROMIUM = os.environ.get("STZ_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -26,13 +25,14 @@ CHROMIUM_ARGS = [
 #: Where the screenshot is kept (for people and CI artefacts); default: the test's tmp dir.
 SHOT_DIR = os.environ.get("STZ_SCREENSHOT_DIR")
 
-pytestmark = [
-    pytest.mark.timeout(180),
-    pytest.mark.skipif(
-        not Path(CHROMIUM).exists() and shutil.which("chromium") is None,
-        reason="Debian's chromium is not installed (apt-get install -y chromium)",
-    ),
-]
+pytestmark = pytest.mark.timeout(180)
+
+
+def _chromium() -> str:
+    """The browser binary; a missing one is a failure (.ci/run installs it), not a skip."""
+    path = CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium")
+    assert path, "Debian's chromium is not installed (apt-get install -y chromium); .ci/run installs it"
+    return path
 
 
 def test_page_submits_a_run_and_shows_its_figures(tmp_path):
@@ -43,7 +43,7 @@ def test_page_submits_a_run_and_shows_its_figures(tmp_path):
     with server(tmp_path / "data", "--workers", "1") as s, playwright_api.sync_playwright() as pw:
         context = pw.chromium.launch_persistent_context(
             str(profile),
-            executable_path=CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium"),
+            executable_path=_chromium(),
             headless=True,
             args=CHROMIUM_ARGS,  # the fresh profile is passed as user_data_dir
             viewport={"width": 1280, "height": 1400},

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import time
 
+import distributed
 import pytest
 from service_fixtures import LONG, TINY, client, wait_for
-
-distributed = pytest.importorskip("distributed")
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -11,13 +11,12 @@ from __future__ import annotations
 import tempfile
 
 import pytest
+import schemathesis
+from hypothesis import HealthCheck, given, settings
+from schemathesis import GenerationMode
+from schemathesis.specs.openapi.checks import positive_data_acceptance
 
-schemathesis = pytest.importorskip("schemathesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from schemathesis import GenerationMode  # noqa: E402
-from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
-
-from service import Settings, create_app  # noqa: E402
+from service import Settings, create_app
 
 #: The operations of the schema, read once at collection (building an app starts nothing), with
 #: whether they take any input that a negative case could get wrong.
@@ -30,6 +29,10 @@ TAKES_INPUT = {
     if op.get("parameters") or op.get("requestBody")
 }
 EXAMPLES = 25
+#: Every operation with valid inputs, and those that take input with invalid ones too.
+CASES = [(m, p, GenerationMode.POSITIVE) for m, p in OPERATIONS] + [
+    (m, p, GenerationMode.NEGATIVE) for m, p in OPERATIONS if (m, p) in TAKES_INPUT
+]
 
 
 def _fake_curves(params, rates, cases):
@@ -70,11 +73,10 @@ def _check(case) -> None:
     case.call_and_validate(excluded_checks=excluded)
 
 
-@pytest.mark.parametrize("mode", [GenerationMode.POSITIVE, GenerationMode.NEGATIVE], ids=lambda m: m.value)
-@pytest.mark.parametrize(("method", "path"), OPERATIONS, ids=[f"{m} {p}" for m, p in OPERATIONS])
+@pytest.mark.parametrize(
+    ("method", "path", "mode"), CASES, ids=[f"{m} {p} {g.value}" for m, p, g in CASES]
+)
 def test_api_conforms_to_its_schema(api_schema, method, path, mode):
-    if mode is GenerationMode.NEGATIVE and (method, path) not in TAKES_INPUT:
-        pytest.skip("no input to get wrong")
     operation = api_schema[path][method]
 
     @given(case=operation.as_strategy(generation_mode=mode))
