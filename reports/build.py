@@ -8,7 +8,6 @@ the ``reports`` package itself (the default), so nothing else in it is touched.
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 import time
@@ -16,6 +15,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from stz_core.io import replace_path
 from stz_core.registry import PRESET_DESCRIPTIONS, PRESET_REASONS, PRESETS, ParameterError
 
 from . import claims, figures
@@ -92,20 +92,6 @@ def readme(res: Resolution, infos: dict[str, list[figures.FigureInfo]], passed: 
     return "\n".join(lines)
 
 
-def _replace(src: Path, dst: Path) -> None:
-    """Move ``src`` to ``dst``, replacing it; a folder is swapped in by rename."""
-    if src.is_dir():
-        old = None
-        if dst.exists():
-            old = dst.with_name(f".{dst.name}.old-{os.getpid()}")
-            dst.rename(old)
-        src.rename(dst)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(src, dst)
-
-
 def build_report(
     out_dir: Path,
     res: Resolution,
@@ -161,7 +147,7 @@ def build_report(
         (tmp / "claims.md").write_text(claims.markdown(verdicts, header) + "\n")
         (tmp / "README.md").write_text(readme(res, infos, passed, len(claims.CLAIMS), cosim_state) + "\n")
         for name in GENERATED:
-            _replace(tmp / name, out_dir / name)
+            replace_path(tmp / name, out_dir / name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return Report(out_dir, passed, len(claims.CLAIMS), time.perf_counter() - t0, cosim_state)

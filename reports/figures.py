@@ -86,9 +86,8 @@ def _fig3_grid(ev: Evidence, series: str,
     return strain, names, [ev.runs[n].series[series] / scale for n in names]
 
 
-def stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
-    """Fig. 3: stress against strain at 10, 100, 1000/s, four cases each."""
-    strain, names, cols = _fig3_grid(ev, "shear_stress", 1e6)
+def _rate_panels(strain, names, cols, ylabel: str, ylim: tuple[float, float] | None = None):
+    """One panel per rate (10, 100, 1000/s), the four cases in each."""
     fig = plotting.new_figure(10.0, 3.4)
     axes = fig.subplots(1, 3, sharey=True)
     for ax, rate in zip(axes, RATES, strict=True):
@@ -98,8 +97,17 @@ def stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
                 ax.plot(strain, c, color=plotting.CASE_COLOURS[case], label=_label(case))
         ax.set_title(f"{rate}/s")
         ax.set_xlabel("imposed shear strain")
-    axes[0].set_ylabel("shear stress (MPa)")
+        if ylim is not None:
+            ax.set_ylim(*ylim)
+    axes[0].set_ylabel(ylabel)
     axes[0].legend(fontsize=7)
+    return fig
+
+
+def stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
+    """Fig. 3: stress against strain at 10, 100, 1000/s, four cases each."""
+    strain, names, cols = _fig3_grid(ev, "shear_stress", 1e6)
+    fig = _rate_panels(strain, names, cols, "shear stress (MPa)")
     _save(fig, folder, "fig3-stress-strain")
     write_table(folder / "fig3-stress-strain.csv", ["strain", *[f"{n}_MPa" for n in names]],
                 np.column_stack([strain, *cols]).tolist())
@@ -111,18 +119,7 @@ def stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
 def localization(ev: Evidence, folder: Path) -> FigureInfo:
     """Localization fraction against strain for the twelve runs."""
     strain, names, cols = _fig3_grid(ev, "localization_fraction")
-    fig = plotting.new_figure(10.0, 3.4)
-    axes = fig.subplots(1, 3, sharey=True)
-    for ax, rate in zip(axes, RATES, strict=True):
-        for n, c in zip(names, cols, strict=True):
-            if n.startswith(f"r{rate}-"):
-                case = n.split("-", 1)[1]
-                ax.plot(strain, c, color=plotting.CASE_COLOURS[case], label=_label(case))
-        ax.set_title(f"{rate}/s")
-        ax.set_xlabel("imposed shear strain")
-        ax.set_ylim(0.0, 1.05)
-    axes[0].set_ylabel("localization fraction")
-    axes[0].legend(fontsize=7)
+    fig = _rate_panels(strain, names, cols, "localization fraction", (0.0, 1.05))
     _save(fig, folder, "localization")
     write_table(folder / "localization.csv", ["strain", *names], np.column_stack([strain, *cols]).tolist())
     w = float(next(iter(ev.runs.values())).params["band_window"])

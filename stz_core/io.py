@@ -26,6 +26,22 @@ SERIES_UNITS = {
 }
 
 
+def replace_path(src: Path, dst: Path) -> None:
+    """Move ``src`` to ``dst``, replacing it: a file by ``os.replace``, a folder
+    by renaming the old one aside, renaming the new one in and removing the old."""
+    src, dst = Path(src), Path(dst)
+    if not src.is_dir():
+        os.replace(src, dst)
+        return
+    old = None
+    if dst.exists():
+        old = dst.with_name(f".{dst.name}.old-{os.getpid()}")
+        dst.rename(old)
+    src.rename(dst)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
 @contextlib.contextmanager
 def atomic_directory(target: Path) -> Iterator[Path]:
     """Yield a fresh temporary folder beside ``target``; on success it replaces
@@ -38,13 +54,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
     tmp.chmod(0o777 & ~umask)
     try:
         yield tmp
-        old = None
-        if target.exists():
-            old = target.with_name(f".{target.name}.old-{os.getpid()}")
-            target.rename(old)
-        tmp.rename(target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_path(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
