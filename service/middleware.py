@@ -8,6 +8,21 @@ import time
 from collections import OrderedDict
 
 
+def replay_body(body: bytes, receive):
+    """An ASGI ``receive`` that hands the app the already-read ``body`` once,
+    then defers to the real ``receive`` (for the disconnect message)."""
+    replayed = False
+
+    async def replay():
+        nonlocal replayed
+        if not replayed:
+            replayed = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return replay
+
+
 class BodySizeLimit:
     """Refuse bodies over ``max_bytes`` with 413: at once by Content-Length, and
     for a body sent without one (chunked) by reading it, up to the limit,
@@ -42,16 +57,7 @@ class BodySizeLimit:
             if not message.get("more_body", False):
                 break
         whole = b"".join(chunks)
-        replayed = False
-
-        async def replay():
-            nonlocal replayed
-            if not replayed:
-                replayed = True
-                return {"type": "http.request", "body": whole, "more_body": False}
-            return await receive()
-
-        await self.app(scope, replay, send)
+        await self.app(scope, replay_body(whole, receive), send)
 
     async def _refuse(self, send) -> None:
         body = json.dumps({"detail": f"request body larger than {self.max_bytes} bytes"}).encode()
@@ -141,14 +147,7 @@ class IdenticalSubmitCache:
             )
             await send({"type": "http.response.body", "body": cached})
             return
-        replayed = False
-
-        async def replay():
-            nonlocal replayed
-            if not replayed:
-                replayed = True
-                return {"type": "http.request", "body": body, "more_body": False}
-            return await receive()
+        replay = replay_body(body, receive)
 
         async def watch(message):
             if message["type"] == "http.response.start" and message["status"] == 200:
