@@ -7,7 +7,7 @@ import itertools
 
 import numpy as np
 from fmpy import simulate_fmu
-from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, start_values, step_core  # noqa: F401
+from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
 
 from fmu import host
 from stz_core.loading import LoadingHistory, Schedule
@@ -36,7 +36,7 @@ def scenario_params() -> dict:
     return sc.params(overrides={"n_cells": N_CELLS, "strain_end": STRAIN_END})
 
 
-def test_paper_scenario_through_simulate_fmu_equals_core_stepped_and_one_shot(fmus):  # noqa: F811
+def test_paper_scenario_through_simulate_fmu_equals_core_stepped_and_one_shot(fmus):
     p = scenario_params()
     dt = float(p["output_interval"]) / float(p["strain_rate"])
     stop = STRAIN_END / float(p["strain_rate"])
@@ -65,7 +65,7 @@ def _piecewise(times: list[float], values: list[float]) -> Schedule:
     return Schedule(tuple(kt), tuple(kv))
 
 
-def test_time_varying_rate_and_vibration_episode_as_fmpy_inputs(fmus):  # noqa: F811
+def test_time_varying_rate_and_vibration_episode_as_fmpy_inputs(fmus):
     p = resolve(overrides={"n_cells": N_CELLS, "xi0": 0.004})
     dt = 1e-4
     stop = 5e-3
@@ -131,7 +131,7 @@ def _final(fmu_file, start: dict, steps: list[float], inputs=None) -> dict[str, 
         s.close()
 
 
-def test_communication_step_sizes_converge_to_the_same_answer(fmus):  # noqa: F811
+def test_communication_step_sizes_converge_to_the_same_answer(fmus):
     # tight solver tolerances, so that the solver's own error (about 10 rtol in
     # chi_max, see the one-shot tolerances) stays far below what is compared
     rtol = 1e-8
@@ -167,7 +167,7 @@ def test_communication_step_sizes_converge_to_the_same_answer(fmus):  # noqa: F8
         assert 1.6 < coarse / fine < 2.5
 
 
-def test_tiny_steps_down_to_1e_15_s(fmus):  # noqa: F811
+def test_tiny_steps_down_to_1e_15_s(fmus):
     p = resolve(overrides={"n_cells": N_CELLS})
     steps = [1e-4, 1e-15, 2e-4, 1e-15, 1e-15, 3e-13, 1e-4, 1e-15]
     times = np.concatenate([[0.0], np.cumsum(steps)])
@@ -191,7 +191,7 @@ def test_tiny_steps_down_to_1e_15_s(fmus):  # noqa: F811
     assert abs((strain[-1] - strain[-2]) - expected) < 1e-3 * expected
 
 
-def test_preset_and_overrides_resolve_as_in_the_core(fmus):  # noqa: F811
+def test_preset_and_overrides_resolve_as_in_the_core(fmus):
     """``preset`` selects a registry preset; parameters set to non-default
     values override it (as ``resolve(preset, overrides)`` does)."""
     steps = [1e-4] * 10

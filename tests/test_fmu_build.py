@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, step_core  # noqa: F401
+from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
 
 from fmu import host
 from fmu.build import BuildError, build, core_directory, stage_package
@@ -35,12 +35,12 @@ def _variables(root: ET.Element) -> dict[str, ET.Element]:
 
 
 @pytest.mark.parametrize("which", ["gouge", "loader"])
-def test_fmpy_validate_reports_no_problems(fmus, which):  # noqa: F811
+def test_fmpy_validate_reports_no_problems(fmus, which):
     path = fmus.gouge if which == "gouge" else fmus.loader
     assert validate_fmu(str(path)) == []
 
 
-def test_gouge_variables_are_the_registry(fmus):  # noqa: F811
+def test_gouge_variables_are_the_registry(fmus):
     root = _md(fmus.gouge)
     cs = root.find("CoSimulation")
     assert cs.get("canGetAndSetFMUstate") == "true"
@@ -83,7 +83,7 @@ def test_gouge_variables_are_the_registry(fmus):  # noqa: F811
         assert unit in BASE_UNITS
 
 
-def test_loader_variables_and_units(fmus):  # noqa: F811
+def test_loader_variables_and_units(fmus):
     variables = _variables(_md(fmus.loader))
     for name, p in LOADER_REGISTRY.items():
         typed = variables[name].find("Real")
@@ -98,7 +98,7 @@ def test_loader_variables_and_units(fmus):  # noqa: F811
 
 
 @pytest.mark.parametrize("which", ["gouge", "loader"])
-def test_documentation_inside_the_fmu_lists_every_variable(fmus, which):  # noqa: F811
+def test_documentation_inside_the_fmu_lists_every_variable(fmus, which):
     path = fmus.gouge if which == "gouge" else fmus.loader
     with zipfile.ZipFile(path) as zf:
         page = zf.read("documentation/index.html").decode()
@@ -107,7 +107,7 @@ def test_documentation_inside_the_fmu_lists_every_variable(fmus, which):  # noqa
     assert "numpy and scipy" in page and "Host requirements" in page
 
 
-def test_module_names_inside_are_unique_to_the_build(fmus):  # noqa: F811
+def test_module_names_inside_are_unique_to_the_build(fmus):
     with zipfile.ZipFile(fmus.gouge) as zf:
         names = zf.namelist()
         module = zf.read("resources/slavemodule.txt").decode().strip()
@@ -144,7 +144,7 @@ GougeLayer.outputs_of = _marked
 """
 
 
-def test_two_builds_in_one_process_each_run_their_own_code(fmus, tmp_path):  # noqa: F811
+def test_two_builds_in_one_process_each_run_their_own_code(fmus, tmp_path):
     core = tmp_path / "core"
     shutil.copytree(core_directory(), core, ignore=shutil.ignore_patterns("__pycache__"))
     with open(core / "layer.py", "a") as f:
@@ -166,7 +166,7 @@ def test_two_builds_in_one_process_each_run_their_own_code(fmus, tmp_path):  # n
     assert sb == 2.0 * sa
 
 
-def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_path):  # noqa: F811
+def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_path):
     decoy = tmp_path / "decoy" / "stz_core"
     decoy.mkdir(parents=True)
     (decoy / "__init__.py").write_text('raise ImportError("decoy stz_core imported")\n')

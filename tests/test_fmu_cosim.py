@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 from fmpy.ssp.simulation import simulate_ssp
-from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, step_core  # noqa: F401
+from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
 from scipy.integrate import solve_ivp
 
 from fmu import host
@@ -53,7 +53,7 @@ def test_spring_block_step_is_the_exact_solution(mass, stiffness, dt):
     assert half.velocity == pytest.approx(got.velocity, rel=1e-9, abs=1e-12)
 
 
-def _stiff_error(fmus, stiffness: float) -> float:  # noqa: F811
+def _stiff_error(fmus, stiffness: float) -> float:
     p = resolve(overrides={"n_cells": N_CELLS})
     rate = float(p["strain_rate"])
     h = float(p["thickness"])
@@ -69,7 +69,7 @@ def _stiff_error(fmus, stiffness: float) -> float:  # noqa: F811
     return float(np.max(np.abs(res["shear_stress"] - stress)) / np.max(np.abs(stress)))
 
 
-def test_stiff_spring_cosimulation_reproduces_the_direct_constant_rate_run(fmus):  # noqa: F811
+def test_stiff_spring_cosimulation_reproduces_the_direct_constant_rate_run(fmus):
     p = resolve()
     # The spring stretches by s/k, so the layer's strain lags the load point's
     # by s/(k h): a stress error of at most G/(k h) relative to the stress.
@@ -81,7 +81,7 @@ def test_stiff_spring_cosimulation_reproduces_the_direct_constant_rate_run(fmus)
     assert err_soft / err_stiff == pytest.approx(100.0, rel=0.1)  # the error goes as 1/k
 
 
-def test_ssp_system_runs_with_fmpy(fmus):  # noqa: F811
+def test_ssp_system_runs_with_fmpy(fmus):
     steps = 30
     res = simulate_ssp(str(fmus.ssp), stop_time=steps * DT, step_size=DT)
     # its loop runs while the accumulated time is below the stop time
@@ -101,7 +101,7 @@ def test_ssp_system_runs_with_fmpy(fmus):  # noqa: F811
     assert np.all(np.isfinite(res["loader.velocity"]))
 
 
-def test_libcosimpy_gives_the_same_answer_as_fmpy(fmus):  # noqa: F811
+def test_libcosimpy_gives_the_same_answer_as_fmpy(fmus):
     from libcosimpy.CosimEnums import CosimExecutionState
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -160,14 +160,14 @@ def test_cli_cosim_writes_csv_and_figure(tmp_path):
      (["--step", "1e-3"], "too long: the block oscillates with period"), (["--step", "-1"], "--step"),
      (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge")],
 )
-def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, capsys, args, message):  # noqa: F811
+def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, capsys, args, message):
     out = tmp_path / "run"
     assert main(["cosim", "--fmu-dir", str(fmus.gouge.parent), *args, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
 
 
-def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):  # noqa: F811
+def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard
 
@@ -195,7 +195,7 @@ def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):  # noqa: 
         bad.close()
 
 
-def test_soft_spring_block_oscillates_at_the_spring_mass_period_and_settles(fmus):  # noqa: F811
+def test_soft_spring_block_oscillates_at_the_spring_mass_period_and_settles(fmus):
     """Below the layer's elastic stiffness G/h the spring sets the dynamics: in
     steady flow the gouge acts as a dashpot, so the block oscillates about the
     load velocity at the period 2 pi sqrt(M/k) and the oscillation decays."""

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard
-from fmu_fixtures import OUTPUT_NAMES, assert_close, fmus, start_values, step_core  # noqa: F401
+from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
 
 from fmu import host
 from stz_core.registry import resolve
@@ -28,7 +28,7 @@ def _run(slave: host.LoadedSlave, t0: float, n: int, dt: float = DT) -> np.ndarr
     return np.array(out)
 
 
-def test_get_set_state_and_serialize_restore_identically(fmus):  # noqa: F811
+def test_get_set_state_and_serialize_restore_identically(fmus):
     p = resolve(overrides={"n_cells": N_CELLS, "xi0": 0.004})
     a = host.load(fmus.gouge, "a", start_values(p))
     # another instance on another grid: identical continuation there shows that
@@ -58,7 +58,7 @@ def test_get_set_state_and_serialize_restore_identically(fmus):  # noqa: F811
         assert_close(first[:, i], ref[name][13:], 1e-10, name)
 
 
-def test_two_instances_with_different_parameters_are_independent(fmus):  # noqa: F811
+def test_two_instances_with_different_parameters_are_independent(fmus):
     pa = resolve(overrides={"n_cells": N_CELLS, "pressure": 40e6})
     pb = resolve(overrides={"n_cells": 45, "pressure": 20e6, "strain_rate": 300.0})
     a = host.load(fmus.gouge, "a", start_values(pa))
@@ -86,7 +86,7 @@ def test_two_instances_with_different_parameters_are_independent(fmus):  # noqa:
     [("strain_rate", math.nan), ("strain_rate", math.inf), ("strain_rate", -1.0), ("rho", -0.1),
      ("rho", math.nan)],
 )
-def test_bad_inputs_give_discard_and_a_message_and_leave_the_state(fmus, name, value):  # noqa: F811
+def test_bad_inputs_give_discard_and_a_message_and_leave_the_state(fmus, name, value):
     p = resolve(overrides={"n_cells": N_CELLS})
     s = host.load(fmus.gouge, "bad", start_values(p))
     try:
@@ -109,7 +109,7 @@ def test_bad_inputs_give_discard_and_a_message_and_leave_the_state(fmus, name, v
 
 
 @pytest.mark.parametrize("current_time", [0.0, 7 * DT, 3 * DT, math.nan])
-def test_do_step_refuses_a_current_time_that_is_not_its_own(fmus, current_time):  # noqa: F811
+def test_do_step_refuses_a_current_time_that_is_not_its_own(fmus, current_time):
     s = host.load(fmus.gouge, "jump", {"n_cells": N_CELLS})
     try:
         _run(s, 0.0, 5)
@@ -130,7 +130,7 @@ def test_do_step_refuses_a_current_time_that_is_not_its_own(fmus, current_time):
      ({"diffusion_form": "cubic"}, "'diffusion_form'"), ({"preset": "nonesuch"}, "'nonesuch'"),
      ({"B": 100.0}, "'A', 'B', 'chi_hat'")],
 )
-def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start, named):  # noqa: F811
+def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start, named):
     s = host.load(fmus.gouge, "badparam", start, initialize=False)
     try:
         s.fmu.enterInitializationMode()
@@ -145,7 +145,7 @@ def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start
         s.close()
 
 
-def test_parameters_are_fixed_after_initialization(fmus):  # noqa: F811
+def test_parameters_are_fixed_after_initialization(fmus):
     s = host.load(fmus.gouge, "fixed", {"n_cells": N_CELLS})
     try:
         s.set({"pressure": 1e6})
@@ -155,7 +155,7 @@ def test_parameters_are_fixed_after_initialization(fmus):  # noqa: F811
         s.close()
 
 
-def test_each_instance_logs_to_its_own_record(fmus):  # noqa: F811
+def test_each_instance_logs_to_its_own_record(fmus):
     a = host.load(fmus.gouge, "a", {"n_cells": N_CELLS})
     b = host.load(fmus.gouge, "b", {"n_cells": N_CELLS})
     try:
@@ -170,7 +170,7 @@ def test_each_instance_logs_to_its_own_record(fmus):  # noqa: F811
         b.close()
 
 
-def test_a_solver_failure_gives_discard_with_a_message_and_leaves_the_state(fmus):  # noqa: F811
+def test_a_solver_failure_gives_discard_with_a_message_and_leaves_the_state(fmus):
     """The solver is made to fail by replacing the integrator of the FMU's own
     vendored core for one step (the host's stz_core is a different module)."""
     p = resolve(overrides={"n_cells": N_CELLS})
