@@ -93,7 +93,7 @@ def test_plastic_rate_hand_value():
 
 
 def test_mechanical_noise_is_plastic_work_rate():
-    # (2 eps0 mu0 exp(-1/chi)/eps1) Gamma = tau mu gdot_pl / eps1 (MODEL_NOTES identity,
+    # (2 eps0 mu0 exp(-1/chi)/eps1) Gamma = tau mu gdot_pl / eps1 (the plastic work rate,
     # eq. mechnoise with Lambda_eq = 2 exp(-1/chi)).
     chi, mu, mu0, T, m, eps0, eps1, R0, tau = 0.27, 0.31, 0.29, 0.97, 0.93, 1.5, 0.3, 1.0, 2.2e-6
     Gamma = rh.mechanical_noise(mu, mu0, T, m, R0)
