@@ -25,7 +25,7 @@ from scipy.sparse import csc_matrix
 from . import diagnostics
 from .grid import Grid, diffusion, face_diffusivity, initial_chi
 from .registry import REGISTRY, ParameterError, resolve
-from .rheology import Constants, local_rates
+from .rheology import Constants, local_rates, series_modulus
 
 #: Complex-step size for the Jacobian (exact to rounding for analytic functions).
 COMPLEX_STEP = 1e-30
@@ -122,7 +122,10 @@ class GougeLayer:
         self.grid = Grid(float(p["thickness"]), int(p["n_cells"]))
         self.n = self.grid.n_cells
         self._y_cells = self.grid.y
-        self._G_over_p = float(p["shear_modulus"]) / float(p["pressure"])
+        g_eff = series_modulus(
+            float(p["shear_modulus"]), float(p["machine_stiffness"]), float(p["thickness"])
+        )
+        self._G_over_p = g_eff / float(p["pressure"])
         self._D0a2 = float(p["D0"]) * float(p["grain_size"]) ** 2
         self._form = str(p["diffusion_form"])
         self.rtol = float(p["rtol"])
@@ -143,7 +146,7 @@ class GougeLayer:
             D = face_diffusivity(lr.gdot_pl, self._form, self._D0a2, self.tau)
             dchi = dchi + diffusion(chi, D, self.grid.dy)
         mean_pl = lr.gdot_pl.mean()
-        dmu = self._G_over_p * (gdot - mean_pl)  # eq. sdot, divided by p and L
+        dmu = self._G_over_p * (gdot - mean_pl)  # eq. sdot (G_eff: machine spring), divided by p
         return dchi, dmu, mean_pl, lr.gdot_pl
 
     def rhs(self, y: np.ndarray, gdot: float, rho: float) -> np.ndarray:

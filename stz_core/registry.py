@@ -145,6 +145,10 @@ _PARAMETERS: tuple[Parameter, ...] = (
        minimum=0.0, maximum=1e7),
     _p("rho", "rho", "1", 5e-4, "vibration intensity (Table I; 0 = unvibrated)", "loading",
        minimum=0.0, maximum=10.0),
+    _p("machine_stiffness", "k", "Pa/m", 0.0,
+       "stiffness per unit area of a loading-machine spring in series with the layer "
+       "(0 = rigid machine, as printed); the layer then feels 1/G_eff = 1/G + 1/(k L)", "loading",
+       minimum=0.0, maximum=1e18),
     _p("strain_end", "gamma_end", "1", 5.0, "total imposed strain of a run", "loading",
        minimum=0.0, maximum=1e4, min_inclusive=False),
     # --- initial state -----------------------------------------------------

@@ -22,6 +22,20 @@ def inertial_time(pressure: float, grain_size: float, grain_density: float) -> f
     return grain_size * np.sqrt(grain_density / pressure)
 
 
+def series_modulus(shear_modulus: float, machine_stiffness: float, thickness: float) -> float:
+    """G_eff with 1/G_eff = 1/G + 1/(k L): the layer's modulus G in series with a
+    loading-machine spring of stiffness k per unit area (option ``machine_stiffness``;
+    k = 0 means a rigid machine, G_eff = G, as eq. sdot is printed).
+
+    With the load point imposing the strain rate gdot (displacement rate gdot L),
+    the spring stress k (x_load - x_top) equals the layer stress G (gamma - gamma_pl),
+    so that ds/dt = G_eff (gdot - gdot_pl): eq. sdot with G replaced by G_eff.
+    """
+    if machine_stiffness == 0.0:
+        return float(shear_modulus)
+    return 1.0 / (1.0 / shear_modulus + 1.0 / (machine_stiffness * thickness))
+
+
 def orientation_bias(mu: Array, chi: Array, eps0: float, eps_z: float) -> Array:
     """T(mu, chi) = tanh(eps0 mu / (eps_z chi)) (text after eq. simplified_meq)."""
     return np.tanh(eps0 * mu / (eps_z * chi))

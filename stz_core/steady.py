@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .registry import resolve
-from .rheology import Constants, local_rates
+from .rheology import Constants, local_rates, series_modulus
 from .scenarios import STEADY_PRESSURE
 
 CASES = ("frictionless-unvibrated", "frictionless-vibrated", "frictional-unvibrated", "frictional-vibrated")
@@ -150,7 +150,8 @@ def linear_stability(
     """Eigenvalues (1/s) of the homogeneous layer linearised about a steady state.
 
     The unknowns are (chi, mu) of a uniform layer: dchi/dt = F(chi, mu)/tau
-    (eq. chidot) and dmu/dt = k (G/p) (gdot - gdot_pl(chi, mu)) (eq. sdot).
+    (eq. chidot) and dmu/dt = k (G_eff/p) (gdot - gdot_pl(chi, mu)) (eq. sdot), with
+    G_eff the layer in series with the machine spring (``machine_stiffness``).
     ``stiffness_factor`` k scales the elastic stiffness: a band carrying all the
     flow in a fraction f of the layer behaves like a uniform layer loaded at
     gdot/f through a stiffness f G, so k = f at rate gdot/f.  A positive real
@@ -162,7 +163,10 @@ def linear_stability(
     p["rho_floor"] = 0.0
     c = Constants.from_params(p)
     rho = float(p["rho"])  # type: ignore[arg-type]
-    g_over_p = float(p["shear_modulus"]) / float(p["pressure"]) * stiffness_factor  # type: ignore[arg-type]
+    g_eff = series_modulus(
+        float(p["shear_modulus"]), float(p["machine_stiffness"]), float(p["thickness"])  # type: ignore[arg-type]
+    )
+    g_over_p = g_eff / float(p["pressure"]) * stiffness_factor  # type: ignore[arg-type]
     h = 1e-30
 
     def f(chi: complex, mu: complex) -> np.ndarray:
