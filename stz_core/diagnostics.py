@@ -130,6 +130,17 @@ class RunDiagnostics:
         return asdict(self)
 
 
+def shear_sense(strain: np.ndarray) -> float:
+    """The sense in which peaks, drops and the steady stress are measured: the
+    sign of the imposed strain's largest excursion from its start (+1 for a run
+    sheared forwards or not at all, -1 for one sheared backwards).  A run that
+    reverses is measured in the sense of its largest excursion, so the unloading
+    after a reversal counts as a stress drop there."""
+    d = np.asarray(strain, dtype=float)
+    d = d - d[0]
+    return -1.0 if d[int(np.argmax(np.abs(d)))] < 0.0 else 1.0
+
+
 def run_diagnostics(
     strain: np.ndarray,
     stress: np.ndarray,
@@ -137,9 +148,16 @@ def run_diagnostics(
     width: np.ndarray,
     drop_threshold: float = DROP_THRESHOLD,
 ) -> RunDiagnostics:
-    """Summarise a run from its output series (stress in Pa)."""
-    strain = np.asarray(strain, dtype=float)
-    stress = np.asarray(stress, dtype=float)
+    """Summarise a run from its output series (stress in Pa).
+
+    The measures are taken in the sense of the imposed strain's largest
+    excursion (see :func:`shear_sense`): a run sheared backwards gives the mirror image of the
+    forward run (negative peak and steady stress, the same positive drop sizes
+    and recurrence strain).
+    """
+    sense = shear_sense(strain)
+    strain = sense * np.asarray(strain, dtype=float)
+    stress = sense * np.asarray(stress, dtype=float)
     i_peak = int(np.argmax(stress))
     peak = float(stress[i_peak])
     tail = strain >= strain[-1] - STEADY_FRACTION * (strain[-1] - strain[0])
@@ -150,9 +168,9 @@ def run_diagnostics(
     peaks = [d.strain_peak for d in events]
     recurrence = float(np.mean(np.diff(peaks))) if len(peaks) >= 2 else float("nan")
     return RunDiagnostics(
-        peak_stress=peak,
-        strain_at_peak=float(strain[i_peak]),
-        steady_stress=steady,
+        peak_stress=sense * peak,
+        strain_at_peak=sense * float(strain[i_peak]),
+        steady_stress=sense * steady,
         n_drops=len(drops),
         stick_slip_events=len(events),
         event_sizes=sizes,

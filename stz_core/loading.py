@@ -3,7 +3,10 @@
 A history is two piecewise-linear schedules of time (s): strain rate (1/s) and
 rho (1).  Vibration episodes, given by start strain, end strain, intensity and
 ramp strain (the paper's intermittent vibrations), are turned into the rho
-schedule through the imposed strain-time relation.
+schedule through the imposed strain-time relation.  The rate may be negative
+(reversed shear); strains that place things in time (episodes, the end of a run,
+the outputs) are then read as the accumulated imposed strain, the integral of
+|rate| (docs/model.md, "Reversed shear").
 """
 
 from __future__ import annotations
@@ -125,11 +128,17 @@ class LoadingHistory:
         return inputs
 
 
-def strain_at_time(rate: Schedule, t: float) -> float:
+def strain_at_time(rate: Schedule, t: float, *, accumulated: bool = False) -> float:
     """Imposed strain at time t: the exact integral of the piecewise-linear rate
-    from 0, knot interval by knot interval (a repeated knot time is a step)."""
+    from 0, knot interval by knot interval (a repeated knot time is a step).
+
+    With ``accumulated`` it is the integral of ``|rate|`` instead: the imposed
+    strain travelled in either sense, which grows monotonically also when the
+    rate changes sign (a linear piece that crosses zero is split at its root).
+    """
+    f = abs if accumulated else _identity
     ts, vs = rate.times, rate.values
-    total = vs[0] * max(0.0, min(t, ts[0]))
+    total = f(vs[0]) * max(0.0, min(t, ts[0]))
     for i in range(len(ts) - 1):
         a, b = ts[i], ts[i + 1]
         if t <= a:
@@ -138,28 +147,43 @@ def strain_at_time(rate: Schedule, t: float) -> float:
             continue
         hi = min(t, b)
         v_hi = vs[i] + (vs[i + 1] - vs[i]) * (hi - a) / (b - a)
-        total += 0.5 * (vs[i] + v_hi) * (hi - a)
+        if accumulated and vs[i] * v_hi < 0.0:
+            root = a + (hi - a) * vs[i] / (vs[i] - v_hi)
+            total += 0.5 * abs(vs[i]) * (root - a) + 0.5 * abs(v_hi) * (hi - root)
+        else:
+            total += 0.5 * (f(vs[i]) + f(v_hi)) * (hi - a)
     if t > ts[-1]:
-        total += vs[-1] * (t - max(ts[-1], 0.0))
+        total += f(vs[-1]) * (t - max(ts[-1], 0.0))
     return float(total)
 
 
+def _identity(x: float) -> float:
+    return x
+
+
 def time_at_strain(rate: Schedule, strain: float) -> float:
-    """Inverse of :func:`strain_at_time` (the rate must be positive where needed)."""
+    """The time at which the *accumulated* imposed strain, the integral of
+    ``|rate|`` (:func:`strain_at_time` with ``accumulated=True``), reaches
+    ``strain``.  For a rate that never goes negative this is the inverse of the
+    imposed strain itself; a reversed or sign-changing rate counts the strain
+    travelled in either sense (docs/model.md, "Reversed shear")."""
     if strain <= 0.0:
         return 0.0
     if len(rate.times) == 1 or all(v == rate.values[0] for v in rate.values):
-        if rate.values[0] <= 0.0:
+        if rate.values[0] == 0.0:
             raise ParameterError(f"a zero strain rate never reaches strain {strain}")
-        return strain / rate.values[0]
+        return strain / abs(rate.values[0])
     lo, hi = 0.0, 1.0
-    while strain_at_time(rate, hi) < strain:
+    while strain_at_time(rate, hi, accumulated=True) < strain:
         hi *= 2.0
         if hi > 1e12:
-            raise ParameterError(f"the strain-rate schedule never reaches strain {strain}")
+            raise ParameterError(
+                f"the strain-rate schedule never reaches strain {strain} "
+                "(the imposed strain is accumulated as the integral of |strain rate|)"
+            )
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if strain_at_time(rate, mid) < strain:
+        if strain_at_time(rate, mid, accumulated=True) < strain:
             lo = mid
         else:
             hi = mid

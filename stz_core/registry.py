@@ -142,7 +142,7 @@ _PARAMETERS: tuple[Parameter, ...] = (
        minimum=0.0, maximum=1e6),
     # --- loading -----------------------------------------------------------
     _p("strain_rate", "gdot", "1/s", 100.0, "imposed shear strain rate", "loading",
-       minimum=0.0, maximum=1e7),
+       minimum=-1e7, maximum=1e7),
     _p("rho", "rho", "1", 5e-4, "vibration intensity (Table I; 0 = unvibrated)", "loading",
        minimum=0.0, maximum=10.0),
     _p("strain_end", "gamma_end", "1", 5.0, "total imposed strain of a run", "loading",

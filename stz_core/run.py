@@ -48,7 +48,8 @@ class RunResult:
 
 
 def output_times(loading: LoadingHistory, strain_end: float, interval: float) -> np.ndarray:
-    """Times of the outputs: every ``interval`` of imposed strain, from 0 to ``strain_end``."""
+    """Times of the outputs: every ``interval`` of accumulated imposed strain (the integral of
+    |strain rate|, docs/model.md "Reversed shear"), from 0 to ``strain_end``."""
     n = int(np.floor(strain_end / interval + 1e-9))
     strains = np.arange(n + 1) * interval
     if strains[-1] < strain_end * (1 - 1e-12):

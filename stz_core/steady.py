@@ -69,12 +69,17 @@ def steady_states_many(
     params: Mapping[str, object], rates: Sequence[float], case: str = ""
 ) -> list[SteadyState]:
     """Every steady state of a uniform layer at each imposed rate (1/s),
-    ordered by rate then chi."""
+    ordered by rate then chi.
+
+    A negative rate (reversed shear) has the mirrored states of its magnitude:
+    the same chi, the opposite mu (the rheology is odd in mu, chi's sources are
+    even; docs/model.md, "Reversed shear")."""
     p = dict(params)
     p["rho_floor"] = 0.0
     c = Constants.from_params(p)
     rho = float(p["rho"])  # type: ignore[arg-type]
-    r = np.asarray(rates, dtype=float)
+    given = np.asarray(rates, dtype=float)
+    r = np.abs(given)
     F, _ = _source(CHI_GRID[None, :], r[:, None], rho, c)
     a, b = F[:, :-1], F[:, 1:]
     bracket = np.isfinite(a) & np.isfinite(b) & ((a * b < 0.0) | (a == 0.0))
@@ -83,6 +88,7 @@ def steady_states_many(
     hi = CHI_GRID[i_chi + 1].copy()
     f_lo = a[i_rate, i_chi]
     rr = r[i_rate]
+    gg = given[i_rate]
     exact = f_lo == 0.0
     for _ in range(_ROOT_BISECTIONS):
         mid = 0.5 * (lo + hi)
@@ -94,8 +100,8 @@ def steady_states_many(
     chi = np.where(exact, lo, 0.5 * (lo + hi))
     mu = _mu_for_rate(chi, rr, rho, c)
     return [
-        SteadyState(case, float(g), float(x), float(m))
-        for g, x, m in zip(rr, chi, mu, strict=True)
+        SteadyState(case, float(g), float(x), float(m if g >= 0.0 else -m))
+        for g, x, m in zip(gg, chi, mu, strict=True)
         if np.isfinite(m)
     ]
 

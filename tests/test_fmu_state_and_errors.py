@@ -83,7 +83,7 @@ def test_two_instances_with_different_parameters_are_independent(fmus):
 
 @pytest.mark.parametrize(
     ("name", "value"),
-    [("strain_rate", math.nan), ("strain_rate", math.inf), ("strain_rate", -1.0), ("rho", -0.1),
+    [("strain_rate", math.nan), ("strain_rate", math.inf), ("strain_rate", -2e7), ("rho", -0.1),
      ("rho", math.nan)],
 )
 def test_bad_inputs_give_discard_and_a_message_and_leave_the_state(fmus, name, value):

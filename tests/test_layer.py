@@ -150,7 +150,7 @@ def test_tiny_steps_work_and_change_little():
     [
         (1e-3, float("nan"), 0.0, "strain_rate"),
         (1e-3, float("inf"), 0.0, "strain_rate"),
-        (1e-3, -1.0, 0.0, "strain_rate"),
+        (1e-3, -2e7, 0.0, "strain_rate"),  # beyond the registry bound; -1/s is reversed shear
         (1e-3, 10.0, -1e-3, "rho"),
         (0.0, 10.0, 0.0, "dt"),
         (float("nan"), 10.0, 0.0, "dt"),
