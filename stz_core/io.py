@@ -118,8 +118,10 @@ def write_run(
     figures: bool = True,
     figure_formats: Sequence[str] = ("png",),
 ) -> Path:
-    """Write timeseries.csv, fields.npz, summary.json and figures into
-    ``out_dir`` (replaced whole, atomically)."""
+    """Write timeseries.csv, fields.npz, fields.nc, summary.json and figures
+    into ``out_dir`` (replaced whole, atomically)."""
+    from .netcdf import FILE_NAME as NETCDF_FILE
+    from .netcdf import write_netcdf
     from .plotting import run_figures
 
     with atomic_directory(Path(out_dir)) as tmp:
@@ -134,6 +136,8 @@ def write_run(
             chi=result.chi,
             plastic_strain_rate=result.plastic_strain_rate,
         )
+        # NetCDF hook: fields.nc (series, fields, units, parameters) beside fields.npz.
+        write_netcdf(result, tmp / NETCDF_FILE, scenario=scenario, preset=preset)
         write_json(tmp / "summary.json", summary(result, scenario=scenario, preset=preset))
         if figures:
             title = scenario or "custom run"
