@@ -1,0 +1,51 @@
+"""The tutorial notebook runs from top to bottom, so that it cannot rot."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOK = ROOT / "docs" / "examples" / "tutorial.ipynb"
+KERNEL = "stz-tutorial-test"
+
+
+def _kernelspec(where: Path) -> None:
+    """A kernel of this very interpreter, with this source tree first on the
+    path, so that the notebook tests the code under test."""
+    spec = where / "kernels" / KERNEL
+    spec.mkdir(parents=True)
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    (spec / "kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "stz-gouge tests",
+        "language": "python",
+        "env": {"PYTHONPATH": path, "MPLBACKEND": "module://matplotlib_inline.backend_inline"},
+    }))
+
+
+@pytest.mark.slow
+def test_tutorial_notebook_executes_without_errors(tmp_path, monkeypatch):
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    # committed without outputs (they are made by running it)
+    assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code")
+    _kernelspec(tmp_path / "jupyter")
+    monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
+    work = tmp_path / "work"
+    work.mkdir()
+    client = NotebookClient(nb, timeout=300, kernel_name=KERNEL, resources={"metadata": {"path": str(work)}})
+    client.execute()  # raises CellExecutionError, naming the cell, on any error
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
+    images = [o for o in outputs if "image/png" in o.get("data", {})]
+    assert len(images) >= 5  # stress and chi map, NetCDF field, steady states, reversal, co-simulation
+    assert "peak stress" in text and "stress drops larger than" in text
+    assert (work / "tutorial-out" / "r100" / "fields.nc").is_file()
+    assert (work / "tutorial-out" / "dist" / "StzGouge.fmu").is_file()
