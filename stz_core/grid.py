@@ -37,7 +37,10 @@ def face_diffusivity(gdot_pl: Any, form: str, D0a2: float, tau: float) -> Any:
     ``linear``: D0 a^2 |gdot_pl| (dimensionally closed, as in the group's
     finite-element code); ``quadratic``: D0 a^2 tau gdot_pl^2 (the paper's
     gdot_pl^2 of eq. chidot_final, made dimensional with tau); ``none``: 0.
-    The face rate is the mean of the two cell rates.
+    The face rate is the mean of the two cell rates.  Both forms are even in
+    gdot_pl, so reversed shear diffuses chi as forward shear does; the cells
+    share the sign of the uniform stress, so |mean| is also the mean of the
+    magnitudes.
     """
     g = 0.5 * (gdot_pl[1:] + gdot_pl[:-1])
     if form == "linear":

@@ -81,7 +81,7 @@ def run_dataset(
         "time": ("time", np.asarray(result.series["time"], dtype=float),
                  {**_attrs(SERIES_UNITS["time"], SERIES_LONG_NAMES["time"]), "axis": "T"}),
         "y": ("y", np.asarray(result.y, dtype=float),
-              {**_attrs(REGISTRY["thickness"].unit, "position across the layer, y in [-L/2, L/2]"),
+              {**_attrs(REGISTRY["thickness"].unit, "position across the layer"),
                "axis": "Y"}),
         "strain": ("time", np.asarray(result.series["strain"], dtype=float),
                    _attrs(SERIES_UNITS["strain"], SERIES_LONG_NAMES["strain"])),
