@@ -141,7 +141,7 @@ _PARAMETERS: tuple[Parameter, ...] = (
     _p("tau_fr", "tau_fr", "s", 0.013, "frictional time scale", "model",
        minimum=0.0, maximum=1e6),
     # --- loading -----------------------------------------------------------
-    _p("strain_rate", "gdot", "1/s", 100.0, "imposed shear strain rate", "loading",
+    _p("strain_rate", "gdot", "1/s", 100.0, "imposed shear strain rate (negative: sheared backwards)", "loading",
        minimum=-1e7, maximum=1e7),
     _p("rho", "rho", "1", 5e-4, "vibration intensity (Table I; 0 = unvibrated)", "loading",
        minimum=0.0, maximum=10.0),
@@ -149,7 +149,8 @@ _PARAMETERS: tuple[Parameter, ...] = (
        "stiffness per unit area of a loading-machine spring in series with the layer "
        "(0 = rigid machine, as printed); the layer then feels 1/G_eff = 1/G + 1/(k L)", "loading",
        minimum=0.0, maximum=1e18),
-    _p("strain_end", "gamma_end", "1", 5.0, "total imposed strain of a run", "loading",
+    _p("strain_end", "gamma_end", "1", 5.0, "total imposed strain of a run, accumulated as the integral of |strain rate|",
+       "loading",
        minimum=0.0, maximum=1e4, min_inclusive=False),
     # --- initial state -----------------------------------------------------
     _p("chi_init", "chi_i", "1", 0.18, "base of the initial profile chi_i (1 + sech(k y / L))",
