@@ -18,7 +18,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     fsub = p.add_subparsers(dest="fmu_command", required=True, metavar="FMU_COMMAND")
     b = fsub.add_parser("build", help="build StzGouge.fmu, SpringBlockLoader.fmu and the SSP file")
     b.add_argument("--out", type=Path, default=Path("dist"), metavar="DIR",
-                   help="output folder (default: dist)")
+                   help="output folder (default: dist); other files in it are kept")
     b.set_defaults(func=cmd_build)
 
     c = sub.add_parser("cosim", help="co-simulate the gouge FMU on the spring-block loader FMU (fmpy)")
@@ -34,12 +34,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="communication step, s (default: the FMU's DefaultExperiment)")
     c.add_argument("--fmu-dir", type=Path, default=None, metavar="DIR",
                    help="folder with prebuilt FMUs (default: build them afresh in a temporary folder)")
-    c.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    c.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="output folder: new, empty, or a previous cosim result (replaced whole)")
     c.set_defaults(func=cmd_cosim)
 
 
 def cmd_build(args: argparse.Namespace) -> int:
     """Build the FMUs and print their paths."""
+    from stz_core.results import check_writable_folder
+
+    check_writable_folder(args.out)
     from .build import build
 
     result = build(args.out)
@@ -50,8 +54,8 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 def cmd_cosim(args: argparse.Namespace) -> int:
     """Run the co-simulation and write cosim.csv, cosim.png and cosim.json."""
+    from stz_core import results
     from stz_core.cli import CLIError
-    from stz_core.io import atomic_directory
     from stz_core.registry import parse_assignments
 
     from .cosim import CosimError, cosimulate, write_csv, write_figure
@@ -64,6 +68,7 @@ def cmd_cosim(args: argparse.Namespace) -> int:
     for name, value in (("--stop-time", args.stop_time), ("--step", args.step)):
         if value is not None and not value > 0.0:
             raise CLIError(f"{name} must be a positive number of seconds, got {value!r}")
+    results.check_output(args.out, results.COSIM)
     with tempfile.TemporaryDirectory(prefix="stz_cosim_") as tmp:
         fmu_dir = args.fmu_dir
         if fmu_dir is None:
@@ -78,12 +83,12 @@ def cmd_cosim(args: argparse.Namespace) -> int:
             result = cosimulate(gouge_fmu, loader_fmu, gouge, loader, args.stop_time, args.step)
         except CosimError as exc:
             raise CLIError(str(exc)) from None
-    with atomic_directory(args.out) as out:
-        write_csv(result, out / "cosim.csv")
-        write_figure(result, out / "cosim.png")
-        (out / "cosim.json").write_text(json.dumps(
+    with results.result_folder(args.out, results.COSIM) as out:
+        write_csv(result, out / results.COSIM_TABLE)
+        write_figure(result, out / f"{results.COSIM_FIGURE}.png")
+        (out / results.COSIM_INFO).write_text(json.dumps(
             {"gouge": result.gouge_values, "loader": result.loader_values,
              "stop_time": float(result["time"][-1]), "steps": len(result["time"]) - 1},
             indent=2) + "\n")
-    print(args.out / "cosim.csv")
+    print(args.out / results.COSIM_TABLE)
     return 0

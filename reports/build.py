@@ -1,21 +1,22 @@
 """Build a whole report: runs, figures, claims table and README, written safely.
 
-Everything is computed first, into a temporary folder beside the output; only
+Everything is computed first, into a temporary folder inside the output; only
 then are the generated items moved into place, each by one rename: the
-``figures/`` folder, ``claims.md`` and ``README.md``.  The output folder may be
-the ``reports`` package itself (the default), so nothing else in it is touched.
+``figures/`` folder, ``claims.md`` and ``README.md`` (``stz_core.results``
+names them and owns the rules).  The output folder may be the ``reports``
+package itself (the default), so nothing else in it is touched; it must hold a
+previous report's marker, or none of those items.
 """
 
 from __future__ import annotations
 
 import shutil
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from stz_core.io import replace_path
+from stz_core import results
 from stz_core.registry import PRESET_DESCRIPTIONS, PRESET_REASONS, PRESETS, ParameterError
 
 from . import claims, figures
@@ -23,7 +24,7 @@ from .runs import DEFAULT_WORKERS, Resolution, gather
 
 #: Presets a report compares: the paper as printed and the calibrated set.
 REPORT_PRESETS = ("table1", "calibrated")
-GENERATED = ("figures", "claims.md", "README.md")
+GENERATED = results.REPORT_ITEMS
 
 
 @dataclass
@@ -107,9 +108,7 @@ def build_report(
         raise ParameterError(f"workers must be at least 1, got {workers}")
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ParameterError(f"output '{out_dir}' exists and is not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    results.check_output(out_dir, results.REPORT)
 
     def progress(k: int, n: int) -> None:
         if k == n or k % 10 == 0:
@@ -118,8 +117,7 @@ def build_report(
     evidence = gather(list(presets), res, workers=workers, on_done=progress)
     verdicts = {p: claims.evaluate(evidence[p]) for p in presets}
     passed = {p: sum(1 for v in verdicts[p] if v.passed) for p in presets}
-    tmp = Path(tempfile.mkdtemp(prefix=".report.", suffix=".partial", dir=out_dir))
-    try:
+    with results.report_items(out_dir) as tmp:
         fig_dir = tmp / "figures"
         infos: dict[str, list[figures.FigureInfo]] = {}
         for p in presets:
@@ -146,8 +144,4 @@ def build_report(
                   "`reports/criteria.py`.")
         (tmp / "claims.md").write_text(claims.markdown(verdicts, header) + "\n")
         (tmp / "README.md").write_text(readme(res, infos, passed, len(claims.CLAIMS), cosim_state) + "\n")
-        for name in GENERATED:
-            replace_path(tmp / name, out_dir / name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return Report(out_dir, passed, len(claims.CLAIMS), time.perf_counter() - t0, cosim_state)

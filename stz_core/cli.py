@@ -3,7 +3,7 @@
 Core commands live here; the FMU, service and report packages add their own
 subcommands through an ``add_commands(subparsers)`` function in their ``cli``
 module.  Every error is one line on stderr naming the problem, with a non-zero
-exit and no partial output.
+exit and no partial output; SIGINT and SIGTERM remove any partial output too.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from .registry import ParameterError
+from .results import OutputError, Terminated, terminate_cleanly
 
 #: Packages that contribute subcommands (each has ``<pkg>.cli.add_commands``).
 PLUGINS = ("fmu", "service", "reports")
@@ -56,13 +57,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
-    except (CLIError, ParameterError) as exc:
+        with terminate_cleanly():
+            return int(args.func(args) or 0)
+    except (CLIError, ParameterError, OutputError) as exc:
         print(f"stz: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("stz: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:
+        print("stz: terminated", file=sys.stderr)
+        return int(exc.code)  # type: ignore[arg-type]
 
 
 if __name__ == "__main__":

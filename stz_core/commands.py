@@ -17,7 +17,10 @@ def _common(p: argparse.ArgumentParser, out_required: bool = True) -> None:
         "--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
         help="override one parameter (repeatable); 'stz params' lists them",
     )
-    p.add_argument("--out", required=out_required, type=Path, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--out", required=out_required, type=Path, metavar="DIR",
+        help="output folder: new, empty, or a previous result of this command (replaced whole)",
+    )
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -104,6 +107,7 @@ def _progress_bar(quiet: bool, desc: str):
 def cmd_run(args: argparse.Namespace) -> int:
     """Run one scenario and write its results folder."""
     from .io import write_run
+    from .results import RUN, check_output, check_run_size
     from .run import run
     from .scenarios import get
 
@@ -111,6 +115,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     params = sc.params(args.preset, parse_assignments(args.sets))
     episodes = tuple(parse_episode(e) for e in args.episode)
     loading = sc.loading(params, episodes)
+    check_run_size(params)
+    check_output(args.out, RUN)
     update, close = _progress_bar(args.quiet, args.name)
     try:
         result = run(params, loading, progress=update)
@@ -149,7 +155,8 @@ def parse_episode(text: str):
 
 def parse_rates(text: str | None) -> np.ndarray:
     """``a,b,c`` or log-spaced ``START:STOP:COUNT``; default 1e-2 to 1e5 /s."""
-    from .steady import default_rates
+    from .results import check_steady_size
+    from .steady import CASES, default_rates
 
     if text is None:
         return default_rates()
@@ -159,13 +166,15 @@ def parse_rates(text: str | None) -> np.ndarray:
             start, stop, count = float(a), float(b), int(n)
             if not (start > 0 and stop > 0 and count >= 1):
                 raise ValueError
-            rates = np.geomspace(start, stop, count)
         else:
             rates = np.array([float(v) for v in text.split(",") if v.strip()])
     except ValueError:
         raise ParameterError(
             f"--rates {text!r}: expected positive numbers 'a,b,c' or 'START:STOP:COUNT'"
         ) from None
+    if ":" in text:
+        check_steady_size(count, len(CASES))
+        rates = np.geomspace(start, stop, count)
     if rates.size == 0 or not np.all(np.isfinite(rates)) or np.any(rates <= 0):
         raise ParameterError(f"--rates {text!r}: rates must be positive finite numbers")
     for r in rates:
@@ -175,20 +184,16 @@ def parse_rates(text: str | None) -> np.ndarray:
 
 def cmd_steady(args: argparse.Namespace) -> int:
     """Steady states of the four cases; writes steady.csv and steady.png."""
-    from .io import atomic_directory, write_csv
-    from .plotting import steady_figure
+    from .io import write_steady
+    from .results import STEADY, check_output
     from .steady import as_rows, steady_curves, steady_params
 
     params = steady_params(args.preset, parse_assignments(args.sets))
     rates = parse_rates(args.rates)
+    check_output(args.out, STEADY)
     states = steady_curves(params, rates)
     rows = as_rows(states)
-    with atomic_directory(args.out) as tmp:
-        write_csv(
-            tmp / "steady.csv", ["case", "strain_rate", "chi", "mu"],
-            [[r["case"], r["strain_rate"], r["chi"], r["mu"]] for r in rows],
-        )
-        steady_figure(tmp / "steady.png", rows, f"p = {float(params['pressure']) / 1e6:g} MPa")
+    write_steady(rows, args.out, f"p = {float(params['pressure']) / 1e6:g} MPa")
     print(f"{len(rows)} steady states at {rates.size} rates -> {args.out}")
     return 0
 

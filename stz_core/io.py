@@ -1,4 +1,8 @@
-"""Writing results to disk, atomically: a result folder appears whole or not at all."""
+"""Writing results to disk: the files of run and steady-state folders.
+
+The folders themselves (markers, atomic replacement, refusal rules) belong to
+:mod:`stz_core.results`; a result folder appears whole or not at all.
+"""
 
 from __future__ import annotations
 
@@ -7,14 +11,13 @@ import csv
 import json
 import os
 import platform
-import shutil
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, results
 from .registry import REGISTRY
 from .run import SERIES, RunResult
 
@@ -26,46 +29,19 @@ SERIES_UNITS = {
 }
 
 
-def replace_path(src: Path, dst: Path) -> None:
-    """Move ``src`` to ``dst``, replacing it: a file by ``os.replace``, a folder
-    by renaming the old one aside, renaming the new one in and removing the old."""
-    src, dst = Path(src), Path(dst)
-    if not src.is_dir():
-        os.replace(src, dst)
-        return
-    old = None
-    if dst.exists():
-        old = dst.with_name(f".{dst.name}.old-{os.getpid()}")
-        dst.rename(old)
-    src.rename(dst)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-@contextlib.contextmanager
-def atomic_directory(target: Path) -> Iterator[Path]:
-    """Yield a fresh temporary folder beside ``target``; on success it replaces
-    ``target`` by rename, on any error it is removed and ``target`` is untouched."""
-    target = Path(target).resolve()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)
-    try:
-        yield tmp
-        replace_path(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-
-
 def write_json(path: Path, data: object) -> None:
-    """Write JSON through a temporary file and rename (atomic on POSIX)."""
+    """Write JSON through a uniquely named temporary file and rename (atomic on
+    POSIX, safe for concurrent writers of the same path)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False, allow_nan=True) + "\n")
-    os.replace(tmp, path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(data, indent=2, sort_keys=False, allow_nan=True) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[object]]) -> None:
@@ -118,23 +94,24 @@ def write_run(
     figures: bool = True,
     figure_formats: Sequence[str] = ("png",),
 ) -> Path:
-    """Write timeseries.csv, fields.npz, summary.json and figures into
-    ``out_dir`` (replaced whole, atomically)."""
+    """Write the run folder ``out_dir``: timeseries.csv, fields.npz,
+    summary.json and figures (see :mod:`stz_core.results` for the names and
+    for what it may replace)."""
     from .plotting import run_figures
 
-    with atomic_directory(Path(out_dir)) as tmp:
+    with results.result_folder(Path(out_dir), results.RUN) as tmp:
         cols = list(SERIES)
         rows = np.column_stack([result.series[c] for c in cols])
-        write_csv(tmp / "timeseries.csv", cols, rows.tolist())
+        write_csv(tmp / results.RUN_TIMESERIES, cols, rows.tolist())
         np.savez_compressed(
-            tmp / "fields.npz",
+            tmp / results.RUN_FIELDS,
             y=result.y,
             time=result.series["time"],
             strain=result.series["strain"],
             chi=result.chi,
             plastic_strain_rate=result.plastic_strain_rate,
         )
-        write_json(tmp / "summary.json", summary(result, scenario=scenario, preset=preset))
+        write_json(tmp / results.RUN_SUMMARY, summary(result, scenario=scenario, preset=preset))
         if figures:
             title = scenario or "custom run"
             run_figures(
@@ -142,3 +119,36 @@ def write_run(
                 title, figure_formats,
             )
     return Path(out_dir)
+
+
+#: Columns of steady.csv.
+STEADY_COLUMNS = ("case", "strain_rate", "chi", "mu")
+
+
+def write_steady(
+    rows: Sequence[Mapping[str, object]],
+    out_dir: Path,
+    title: str,
+    *,
+    figure_formats: Sequence[str] = ("png",),
+    keep_existing: bool = False,
+) -> Path:
+    """Write the steady-state folder ``out_dir``: steady.csv and its figure.
+    With ``keep_existing`` a finished steady folder already there is kept (an
+    identical request wrote it)."""
+    from .plotting import steady_figure
+
+    with results.result_folder(Path(out_dir), results.STEADY, keep_existing=keep_existing) as tmp:
+        write_csv(tmp / results.STEADY_TABLE, STEADY_COLUMNS, [[r[c] for c in STEADY_COLUMNS] for r in rows])
+        for fmt in figure_formats:
+            steady_figure(tmp / f"{results.STEADY_FIGURE}.{fmt}", rows, title)
+    return Path(out_dir)
+
+
+def read_steady(out_dir: Path) -> list[dict[str, object]]:
+    """The rows of a steady folder's steady.csv (floats exactly as written)."""
+    with open(Path(out_dir) / results.STEADY_TABLE, newline="") as f:
+        return [
+            {"case": r["case"], **{c: float(r[c]) for c in STEADY_COLUMNS[1:]}}
+            for r in csv.DictReader(f)
+        ]

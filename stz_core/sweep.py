@@ -11,7 +11,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from .io import atomic_directory, write_csv, write_run
+from . import results
+from .io import write_csv, write_run
 from .registry import ParameterError, parameter
 from .run import RunResult, run
 from .scenarios import get as get_scenario
@@ -27,7 +28,7 @@ class SweepPoint:
     @property
     def folder(self) -> str:
         """Folder name of this point's results."""
-        return f"point-{self.index:04d}"
+        return results.sweep_point_folder(self.index)
 
 
 def parse_grid(text: str) -> tuple[str, list[float | int | str]]:
@@ -93,9 +94,9 @@ def sweep(
     points = expand(grids)
     base = dict(overrides or {})
     for pt in points:
-        sc.params(preset, {**base, **pt.overrides})
+        results.check_run_size(sc.params(preset, {**base, **pt.overrides}))
     names = list(grids)
-    with atomic_directory(Path(out_dir)) as tmp:
+    with results.result_folder(Path(out_dir), results.SWEEP) as tmp:
         args = [(scenario, preset, {**base, **pt.overrides}) for pt in points]
         rows: dict[int, dict[str, object]] = {}
 
@@ -112,7 +113,7 @@ def sweep(
              *[rows[pt.index][c] for c in INDEX_RESULT_COLUMNS]]
             for pt in points
         ]
-        write_csv(tmp / "index.csv", ["index", "folder", *names, *INDEX_RESULT_COLUMNS], table)
+        write_csv(tmp / results.SWEEP_INDEX, ["index", "folder", *names, *INDEX_RESULT_COLUMNS], table)
     return Path(out_dir)
 
 
@@ -124,10 +125,14 @@ def _run_local(args: list, workers: int | None, store: Store, on_done: Done) -> 
     n = workers or os.cpu_count() or 1
     with ProcessPoolExecutor(max_workers=max(1, min(n, len(args)))) as pool:
         futures = {pool.submit(compute_point, *a): i for i, a in enumerate(args)}
-        for k, fut in enumerate(as_completed(futures), 1):
-            store(futures[fut], fut.result())
-            if on_done:
-                on_done(k, len(args))
+        try:
+            for k, fut in enumerate(as_completed(futures), 1):
+                store(futures[fut], fut.result())
+                if on_done:
+                    on_done(k, len(args))
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)  # an error or a signal: start no more points
+            raise
 
 
 def _run_dask(address: str, args: list, store: Store, on_done: Done) -> None:

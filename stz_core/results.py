@@ -1,0 +1,397 @@
+"""Result folders: their kinds, markers and file names, and how they are written.
+
+Every command that writes results (``run``, ``steady``, ``sweep``, ``report``,
+``cosim`` and the service) goes through this module, so that one set of rules
+protects the user's files:
+
+* a result folder carries a marker file, :data:`MARKER`, naming its kind;
+* a result folder is built in a temporary folder ``.NAME.XXXX.partial`` beside
+  its target and appears whole, by rename, or not at all;
+* it may replace only a previous result folder of the same kind (or an empty
+  folder); anything else at the target (a file, a folder with other files, a
+  result of another kind) is refused with an :class:`OutputError`;
+* ``report`` is the one kind written *into* an existing folder (the default is
+  the ``reports`` package itself): it replaces only its own items
+  (:data:`REPORT_ITEMS`), and only in a folder that holds a previous report's
+  marker or none of those items;
+* an output that cannot be written is refused before any computation
+  (:func:`check_output`), and so is a run whose output would not fit in the
+  memory budget :data:`MAX_RESULT_BYTES` (:func:`check_run_size`,
+  :func:`check_steady_size`);
+* SIGTERM (like SIGINT) while a result folder is being built removes the
+  temporary folder (:func:`terminate_cleanly`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import math
+import os
+import shutil
+import signal
+import tempfile
+import threading
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+
+#: File that marks a folder as a result of this program, with its kind.
+MARKER = "stz-result.json"
+#: Name of this program in the marker.
+PROGRAM = "stz-gouge"
+#: Version of the marker's format.
+MARKER_FORMAT = 1
+
+RUN, STEADY, SWEEP, REPORT, COSIM = "run", "steady", "sweep", "report", "cosim"
+#: The kinds of result folder.
+KINDS = (RUN, STEADY, SWEEP, REPORT, COSIM)
+
+#: Data files of a run folder.
+RUN_TIMESERIES, RUN_FIELDS, RUN_SUMMARY = "timeseries.csv", "fields.npz", "summary.json"
+RUN_DATA_FILES = (RUN_TIMESERIES, RUN_FIELDS, RUN_SUMMARY)
+#: Figures of a run folder (file stems; one file per format).
+RUN_FIGURES = ("stress-strain", "compactivity", "localization")
+#: A steady-state folder: the table and the figure's stem.
+STEADY_TABLE, STEADY_FIGURE = "steady.csv", "steady"
+#: A sweep folder: the index table; each point is a run folder named by :func:`sweep_point_folder`.
+SWEEP_INDEX = "index.csv"
+#: A co-simulation folder: series, parameters and the figure's stem.
+COSIM_TABLE, COSIM_INFO, COSIM_FIGURE = "cosim.csv", "cosim.json", "cosim"
+#: The items a report writes into its folder (each replaced by one rename).
+REPORT_ITEMS = ("figures", "claims.md", "README.md")
+
+#: Memory budget of one result held in memory before it is written: 1 GiB.
+MAX_RESULT_BYTES = 2**30
+#: Bytes per value of a run's series and fields (float64).
+RUN_VALUE_BYTES = 8
+#: Upper bound of the memory one steady state takes while the states are
+#: computed and written (peak traced by tracemalloc: about 7.0 kB per state,
+#: linear in the number of states from 1000 to 4000; rounded up).
+STEADY_STATE_BYTES = 8192
+
+
+class OutputError(Exception):
+    """An output that would destroy something, or cannot be written: one line for the user."""
+
+
+class Terminated(SystemExit):
+    """Raised in the main thread on SIGTERM, so that clean-up code runs."""
+
+    def __init__(self) -> None:
+        super().__init__(128 + signal.SIGTERM)
+
+
+def sweep_point_folder(index: int) -> str:
+    """Folder name of the sweep point ``index``."""
+    return f"point-{index:04d}"
+
+
+def run_files(formats: Sequence[str] = ("png",)) -> tuple[str, ...]:
+    """All files of a run folder with figures in ``formats``."""
+    return (*RUN_DATA_FILES, *(f"{s}.{fmt}" for s in RUN_FIGURES for fmt in formats))
+
+
+def marker_record(kind: str) -> dict[str, object]:
+    """What the marker file of a result folder of ``kind`` holds."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown result kind {kind!r}")
+    return {"program": PROGRAM, "kind": kind, "format": MARKER_FORMAT}
+
+
+def write_marker(folder: Path, kind: str) -> None:
+    """Write the marker of ``kind`` into ``folder``."""
+    (Path(folder) / MARKER).write_text(json.dumps(marker_record(kind), indent=2) + "\n")
+
+
+def _legacy_run(folder: Path) -> bool:
+    """A run folder written before markers existed: its summary.json is a run's."""
+    try:
+        s = json.loads((folder / RUN_SUMMARY).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(s, dict) and "parameters" in s and ("code_version" in s or s.get("stub") is True)
+
+
+def kind_of(folder: Path) -> str | None:
+    """The kind of result ``folder`` is, or None if it is not a result of this program."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return None
+    try:
+        m = json.loads((folder / MARKER).read_text())
+    except (OSError, ValueError):
+        return RUN if _legacy_run(folder) else None
+    if isinstance(m, dict) and m.get("program") == PROGRAM and m.get("kind") in KINDS:
+        return str(m["kind"])
+    return None
+
+
+def is_result(folder: Path, kind: str, files: Sequence[str] = ()) -> bool:
+    """``folder`` is a result of ``kind`` and holds every one of ``files``."""
+    folder = Path(folder)
+    return kind_of(folder) == kind and all((folder / f).is_file() for f in files)
+
+
+# -- checks ------------------------------------------------------------------------------------------------
+
+
+def _absolute(path: Path) -> Path:
+    """``path`` made absolute with ``..`` folded, symbolic links kept (a link is refused, not followed)."""
+    return Path(os.path.abspath(path))
+
+
+def _probe_folder(folder: Path, what: Path) -> None:
+    """Create and remove a temporary folder in ``folder`` (an existing folder):
+    the one reliable test that ``what`` can be written (permissions, read-only
+    or virtual file systems, root)."""
+    try:
+        probe = tempfile.mkdtemp(prefix=".stz-probe.", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"cannot write '{what}': {exc.strerror or exc}") from None
+    os.rmdir(probe)
+
+
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest existing ancestor of ``path``; refuses an ancestor that is not a folder."""
+    for parent in path.parents:
+        if parent.exists() or parent.is_symlink():
+            if not parent.is_dir():
+                raise OutputError(f"cannot write '{path}': '{parent}' is a file, not a folder")
+            return parent
+    raise OutputError(f"cannot write '{path}': no existing parent folder")  # pragma: no cover
+
+
+def check_writable_folder(path: Path) -> Path:
+    """``path`` is, or can be created as, a folder that files can be written into
+    (for outputs that are not result folders, e.g. ``stz fmu build --out``)."""
+    path = _absolute(path)
+    if path.exists() or path.is_symlink():
+        if not path.is_dir():
+            raise OutputError(f"output '{path}' is a file, not a folder")
+        _probe_folder(path, path)
+    else:
+        _probe_folder(_existing_ancestor(path), path)
+    return path
+
+
+def _refusal(target: Path, kind: str) -> str | None:
+    """Why a result of ``kind`` may not be written at ``target`` (None: it may)."""
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        return f"output '{target}' exists and is not a folder; give a folder for the results"
+    if not target.exists():
+        return None
+    found = kind_of(target)
+    if kind == REPORT:
+        if found in (None, REPORT):
+            present = [i for i in (*REPORT_ITEMS, MARKER) if (target / i).exists()]
+            if found == REPORT or not present:
+                return None
+            return (f"output folder '{target}' holds '{present[0]}' but no report marker {MARKER}; "
+                    "a report replaces only a previous report's files: choose another folder")
+        return f"output folder '{target}' is a {found} result; a report is not written into it"
+    if found == kind:
+        return None
+    if found is not None:
+        return (f"output folder '{target}' holds a {found} result, not a {kind} result; "
+                "remove it or choose another folder")
+    if any(target.iterdir()):
+        return (f"output folder '{target}' is not empty and not a previous {kind} result "
+                f"(no {MARKER}); it would be replaced: choose a new or empty folder")
+    return None
+
+
+def check_output(target: Path, kind: str) -> Path:
+    """Refuse, before any work, a result of ``kind`` at ``target`` that would
+    destroy something or cannot be written.  Returns the absolute target."""
+    target = _absolute(target)
+    if kind not in KINDS:
+        raise ValueError(f"unknown result kind {kind!r}")
+    reason = _refusal(target, kind)
+    if reason is not None:
+        raise OutputError(reason)
+    if kind == REPORT and target.is_dir():
+        _probe_folder(target, target)
+    else:
+        _probe_folder(_existing_ancestor(target), target)
+    return target
+
+
+def check_run_size(params: Mapping[str, object]) -> None:
+    """Refuse a run whose series and fields (samples x (2 n_cells + series)
+    float64 values) would exceed :data:`MAX_RESULT_BYTES`."""
+    from .run import SERIES
+
+    strain_end, interval = float(params["strain_end"]), float(params["output_interval"])  # type: ignore[arg-type]
+    n_cells = int(params["n_cells"])  # type: ignore[call-overload]
+    samples = math.floor(strain_end / interval + 1e-9) + 2
+    size = samples * (2 * n_cells + len(SERIES)) * RUN_VALUE_BYTES
+    if size > MAX_RESULT_BYTES:
+        raise OutputError(
+            f"the output would not fit the memory limit: strain_end / output_interval = {samples - 1:.4g} "
+            f"samples x (2 fields x {n_cells} cells + {len(SERIES)} series) x {RUN_VALUE_BYTES} bytes = "
+            f"{size / 2**30:.3g} GiB > MAX_RESULT_BYTES = {MAX_RESULT_BYTES / 2**30:g} GiB; "
+            "raise output_interval or lower strain_end or n_cells"
+        )
+
+
+def check_steady_size(n_rates: int, n_cases: int) -> None:
+    """Refuse a steady-state request of more states than fit :data:`MAX_RESULT_BYTES`."""
+    limit = MAX_RESULT_BYTES // STEADY_STATE_BYTES
+    if n_rates * n_cases > limit:
+        raise OutputError(
+            f"{n_rates} rates x {n_cases} cases = {n_rates * n_cases} steady states exceed the memory limit "
+            f"of {limit} (MAX_RESULT_BYTES = {MAX_RESULT_BYTES / 2**30:g} GiB at {STEADY_STATE_BYTES} bytes "
+            "per state); ask for fewer rates"
+        )
+
+
+# -- signals -----------------------------------------------------------------------------------------------
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second SIGTERM must not interrupt the clean-up
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def terminate_cleanly() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` (like SIGINT raises
+    KeyboardInterrupt), so ``finally`` and ``except`` clauses remove temporary
+    files.  Only in the main thread, and only if no one else handles SIGTERM."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    try:
+        previous = signal.getsignal(signal.SIGTERM)
+    except ValueError:  # pragma: no cover - not the main interpreter
+        yield
+        return
+    if previous not in (signal.SIG_DFL, None):
+        yield
+        return
+    signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back over a few renames that must not be separated."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+# -- writing -----------------------------------------------------------------------------------------------
+
+
+def _temp_folder(target: Path, tag: str) -> Path:
+    """A fresh empty folder ``.NAME.XXXX.TAG.partial`` beside ``target``, with the umask's permissions."""
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=f".{tag}.partial", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)
+    return tmp
+
+
+def _swap_in(tmp: Path, target: Path) -> None:
+    """Move the finished folder ``tmp`` to ``target``, which is absent, an empty
+    folder or a checked result: the old one goes aside first, comes back if the
+    new one cannot be moved in, and is removed once it is replaced.  SIGINT and
+    SIGTERM wait until this is done."""
+    with _signals_held():
+        try:
+            os.rename(tmp, target)  # target absent or an empty folder
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise
+        aside = _temp_folder(target, "old")
+        try:
+            os.rename(target, aside)  # replaces the empty placeholder
+        except BaseException:
+            os.rmdir(aside)
+            raise
+        try:
+            os.rename(tmp, target)
+        except BaseException:
+            os.rename(aside, target)
+            raise
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def result_folder(target: Path, kind: str, *, keep_existing: bool = False) -> Iterator[Path]:
+    """Build a result folder of ``kind``: yields a temporary folder beside
+    ``target`` to write into; on success the marker is added and the folder
+    replaces ``target`` by rename; on any error (or SIGINT/SIGTERM) it is
+    removed and ``target`` is untouched.
+
+    The refusal rules of :func:`check_output` are applied before and again
+    just before the rename.  With ``keep_existing``, a complete result of the
+    same kind already at ``target`` (e.g. written meanwhile by an identical
+    concurrent request) is kept and the new one discarded.
+    """
+    if kind == REPORT:
+        raise ValueError("a report is written into a folder with report_items(), not as a whole folder")
+    target = check_output(target, kind)
+    with terminate_cleanly():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = _temp_folder(target, "new")
+        try:
+            yield tmp
+            write_marker(tmp, kind)
+            reason = _refusal(target, kind)
+            if reason is not None:
+                raise OutputError(reason)
+            if keep_existing and kind_of(target) == kind:
+                return
+            try:
+                _swap_in(tmp, target)
+            except OSError:
+                if keep_existing and kind_of(target) == kind:
+                    return
+                raise
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def report_items(out_dir: Path) -> Iterator[Path]:
+    """Build a report's items (:data:`REPORT_ITEMS`) in a temporary folder inside
+    ``out_dir``; on success the marker is written and each item replaces its
+    old version by one rename; nothing else in ``out_dir`` is touched."""
+    out_dir = check_output(out_dir, REPORT)
+    with terminate_cleanly():
+        out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".report.", suffix=".partial", dir=out_dir))
+        try:
+            yield tmp
+            reason = _refusal(out_dir, REPORT)
+            if reason is not None:
+                raise OutputError(reason)
+            write_marker(out_dir, REPORT)
+            for name in REPORT_ITEMS:
+                if (tmp / name).exists():
+                    replace_item(tmp / name, out_dir / name)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def replace_item(src: Path, dst: Path) -> None:
+    """Move ``src`` to ``dst``, replacing it: a file by ``os.replace``, a folder
+    by moving the old one aside, the new one in and removing the old."""
+    src, dst = Path(src), Path(dst)
+    if not src.is_dir() or not (dst.exists() or dst.is_symlink()):
+        os.replace(src, dst)
+        return
+    _swap_in(src, dst)
