@@ -9,12 +9,11 @@ for the stub, ``stub_delay_s``.
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+from stz_core import results
 
 Progress = Callable[[float], None]
 
@@ -41,7 +40,7 @@ def write(job: dict, result) -> dict:
         Path(job["out_dir"]),
         scenario=job.get("scenario"),
         preset=job.get("preset"),
-        figure_formats=("png", "svg"),
+        figure_formats=FIGURE_FORMATS,
     )
     return {"run_time_s": result.wall_time, "diagnostics": result.diagnostics.as_dict()}
 
@@ -73,44 +72,28 @@ def execute_stub(job: dict, progress: Progress) -> dict:
         if delay > 0:
             time.sleep(delay / steps)
         progress((i + 1) / steps * COMPUTE_SHARE)
-    out = Path(job["out_dir"])
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
-    try:
-        for name in ("stress-strain", "compactivity", "localization"):
+    with results.result_folder(Path(job["out_dir"]), results.RUN) as tmp:
+        for name in results.RUN_FIGURES:
             (tmp / f"{name}.png").write_bytes(_PNG)
             (tmp / f"{name}.svg").write_text(
                 '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"></svg>\n'
             )
-        (tmp / "timeseries.csv").write_text("strain,shear_stress\n0.0,0.0\n")
-        (tmp / "fields.npz").write_bytes(b"PK\x05\x06" + b"\x00" * 18)  # an empty zip archive
+        (tmp / results.RUN_TIMESERIES).write_text("strain,shear_stress\n0.0,0.0\n")
+        (tmp / results.RUN_FIELDS).write_bytes(b"PK\x05\x06" + b"\x00" * 18)  # an empty zip archive
         summary = {"stub": True, "scenario": job.get("scenario"), "parameters": job["parameters"]}
-        (tmp / "summary.json").write_text(json.dumps(summary))
-        if out.exists():
-            shutil.rmtree(out)
-        os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        (tmp / results.RUN_SUMMARY).write_text(json.dumps(summary))
     return {"run_time_s": time.perf_counter() - t0, "diagnostics": None}
 
 
 RUNNERS: dict[str, Callable[[dict, Progress], dict]] = {"stz": execute_stz, "stub": execute_stub}
 
+#: Figure formats of the service's run folders.
+FIGURE_FORMATS = ("png", "svg")
 #: The files that make a result folder complete.
-RESULT_FILES = (
-    "timeseries.csv",
-    "fields.npz",
-    "summary.json",
-    "stress-strain.png",
-    "stress-strain.svg",
-    "compactivity.png",
-    "compactivity.svg",
-    "localization.png",
-    "localization.svg",
-)
+RESULT_FILES = results.run_files(FIGURE_FORMATS)
 
 
 def is_complete(folder: Path) -> bool:
-    """All result files are there (folders appear by atomic rename, so this means finished)."""
-    return all((folder / f).is_file() for f in RESULT_FILES)
+    """``folder`` is a run result with all its files (folders appear by atomic
+    rename, so this means finished)."""
+    return results.is_result(folder, results.RUN, RESULT_FILES)

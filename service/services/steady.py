@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import re
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from stz_core.io import write_json
+from stz_core import results
+from stz_core.io import read_steady, write_steady
 from stz_core.registry import ParameterError
 from stz_core.steady import CASES, as_rows, default_rates, steady_curves, steady_params
 
@@ -34,9 +38,12 @@ def _rates(request: SteadyCreate) -> np.ndarray:
 
 
 def compute_steady(*, request: SteadyCreate, settings: Settings) -> SteadyPublic:
-    """Steady states of the requested cases, and their figure (cached by request)."""
-    from stz_core.plotting import steady_figure
+    """Steady states of the requested cases, and their figure (cached by request).
 
+    The cache entry is a steady result folder written by the core's atomic
+    writer.  Identical concurrent requests of this process share one
+    computation; across processes each builds its own temporary folder and the
+    first to finish is kept."""
     try:
         params = steady_params(request.preset, overrides_dict(request.parameters))
     except ParameterError as exc:
@@ -48,29 +55,49 @@ def compute_steady(*, request: SteadyCreate, settings: Settings) -> SteadyPublic
     )
     key = hashlib.sha256(blob.encode()).hexdigest()[:24]
     folder = settings.steady_dir / key
-    cached = folder / "steady.json"
-    if cached.is_file():
-        rows = json.loads(cached.read_text())["points"]
-    else:
-        rows = as_rows(steady_curves(params, rates, cases))
-        folder.mkdir(parents=True, exist_ok=True)
-        title = f"p = {float(params['pressure']) / 1e6:g} MPa"
-        for fmt in FORMATS:
-            tmp = folder / f".steady.{fmt}.tmp.{fmt}"
-            steady_figure(tmp, rows, title)
-            tmp.replace(folder / f"steady.{fmt}")
-        write_json(cached, {"points": rows})
+    with _one_at_a_time(str(folder)):
+        if not results.is_result(folder, results.STEADY, _files()):
+            rows = as_rows(steady_curves(params, rates, cases))
+            title = f"p = {float(params['pressure']) / 1e6:g} MPa"
+            write_steady(rows, folder, title, figure_formats=FORMATS, keep_existing=True)
+    rows = read_steady(folder)
     return SteadyPublic(
         key=key,
         pressure=float(params["pressure"]),
-        points=[SteadyPoint(**r) for r in rows],
-        figures={fmt: f"/steady/{key}/steady.{fmt}" for fmt in FORMATS},
+        points=[SteadyPoint(**r) for r in rows],  # type: ignore[arg-type]
+        figures={fmt: f"/steady/{key}/{results.STEADY_FIGURE}.{fmt}" for fmt in FORMATS},
     )
+
+
+_locks: dict[str, list] = {}  # cache folder -> [lock, number of requests holding or waiting]
+_locks_guard = threading.Lock()
+
+
+@contextlib.contextmanager
+def _one_at_a_time(name: str) -> Iterator[None]:
+    """Serialise the requests for one cache folder (the later ones then find it written)."""
+    with _locks_guard:
+        entry = _locks.setdefault(name, [threading.Lock(), 0])
+        entry[1] += 1
+    try:
+        with entry[0]:
+            yield
+    finally:
+        with _locks_guard:
+            entry[1] -= 1
+            if entry[1] == 0:
+                del _locks[name]
+
+
+def _files() -> tuple[str, ...]:
+    """The files of a finished steady cache folder."""
+    return (results.STEADY_TABLE, *(f"{results.STEADY_FIGURE}.{fmt}" for fmt in FORMATS))
 
 
 def steady_figure_path(*, key: str, fmt: str, settings: Settings) -> Path:
     """A cached steady-state figure."""
-    path = settings.steady_dir / key / f"steady.{fmt}" if KEY.match(key) and fmt in FORMATS else None
+    ok = KEY.match(key) and fmt in FORMATS
+    path = settings.steady_dir / key / f"{results.STEADY_FIGURE}.{fmt}" if ok else None
     if path is None or not path.is_file():
         raise NotFoundError(f"no steady-state figure '{key}'")
     return path
