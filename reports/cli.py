@@ -16,7 +16,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "write the figures (PNG, SVG, CSV), claims.md and README.md into DIR.",
     )
     p.add_argument("--out", type=Path, default=Path("reports"), metavar="DIR",
-                   help="output folder (default: reports)")
+                   help="output folder (default: reports); only its figures/, claims.md and README.md "
+                        "are replaced, and only if they are a previous report's")
     p.add_argument("--quick", action="store_true",
                    help="coarse grid and short strains (a couple of minutes; for CI)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
