@@ -43,22 +43,26 @@ def _one_line_error(capsys, *fragments: str) -> str:
     return err
 
 
-def test_run_out_dot_in_a_folder_of_other_files_is_refused(tmp_path, monkeypatch, capsys):
+COMMAND_ARGS = {
+    "run": ["run", "r100-frictional-unvibrated", *TINY],
+    "steady": ["steady", "--rates", "1,100"],
+    "sweep": ["sweep", *SWEEP],
+}
+
+
+@pytest.mark.parametrize("command", list(COMMAND_ARGS))
+def test_out_dot_in_a_folder_of_other_files_is_refused(tmp_path, monkeypatch, capsys, command):
     """The reproduction of the issue: `cd d; stz run ... --out .` deleted notes.txt and src/."""
     d = tmp_path / "d"
     before = _user_folder(d)
     monkeypatch.chdir(d)
-    assert main(["run", "r100-frictional-unvibrated", *TINY, "--out", "."]) == 2
+    assert main([*COMMAND_ARGS[command], "--out", "."]) == 2
     _one_line_error(capsys, "not empty")
     assert _snapshot(d) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d"]  # no partial folder beside it
 
 
-@pytest.mark.parametrize(
-    "args",
-    [["run", "r100-frictional-unvibrated", *TINY], ["steady", "--rates", "1,100"], ["sweep", *SWEEP]],
-    ids=["run", "steady", "sweep"],
-)
+@pytest.mark.parametrize("args", list(COMMAND_ARGS.values()), ids=list(COMMAND_ARGS))
 def test_a_folder_of_other_files_is_kept(tmp_path, capsys, args):
     d = tmp_path / "d"
     before = _user_folder(d)
@@ -68,11 +72,7 @@ def test_a_folder_of_other_files_is_kept(tmp_path, capsys, args):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d"]
 
 
-@pytest.mark.parametrize(
-    "args",
-    [["run", "r100-frictional-unvibrated", *TINY], ["steady", "--rates", "1,100"], ["sweep", *SWEEP]],
-    ids=["run", "steady", "sweep"],
-)
+@pytest.mark.parametrize("args", list(COMMAND_ARGS.values()), ids=list(COMMAND_ARGS))
 def test_out_file_is_refused_and_the_file_kept(tmp_path, capsys, args):
     f = tmp_path / "results.txt"
     f.write_text("my results\n")
