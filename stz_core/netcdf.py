@@ -25,10 +25,11 @@ import xarray as xr
 from . import __version__
 from .io import SERIES_UNITS
 from .registry import REGISTRY
+from .results import RUN_NETCDF
 from .run import SERIES, RunResult
 
 #: File name of the dataset in a run's result folder.
-FILE_NAME = "fields.nc"
+FILE_NAME = RUN_NETCDF
 #: The NetCDF engine xarray writes with.
 ENGINE = "netcdf4"
 
