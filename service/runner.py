@@ -80,6 +80,7 @@ def execute_stub(job: dict, progress: Progress) -> dict:
             )
         (tmp / results.RUN_TIMESERIES).write_text("strain,shear_stress\n0.0,0.0\n")
         (tmp / results.RUN_FIELDS).write_bytes(b"PK\x05\x06" + b"\x00" * 18)  # an empty zip archive
+        (tmp / results.RUN_NETCDF).write_bytes(b"CDF\x01" + b"\x00" * 28)  # an empty classic NetCDF file
         summary = {"stub": True, "scenario": job.get("scenario"), "parameters": job["parameters"]}
         (tmp / results.RUN_SUMMARY).write_text(json.dumps(summary))
     return {"run_time_s": time.perf_counter() - t0, "diagnostics": None}
