@@ -1,9 +1,11 @@
 """The app factory: settings in, a FastAPI app out.
 
-On start the app opens the store, recovers from an unclean stop (runs that
-were running are requeued or marked interrupted; half-written result
-folders are removed), starts the pool and the dispatcher; on stop it ends
-them.
+On start the service locks its data dir, opens the store, recovers from an
+unclean stop (runs that were running are requeued or marked interrupted;
+half-written result folders are removed), starts the pool and the
+dispatcher; on stop it ends them.  ``stz serve`` starts these before the
+server (:func:`start_service`), so a data dir in use or an unreachable
+cluster is one line of error rather than a failed start-up.
 """
 
 from __future__ import annotations
@@ -13,22 +15,25 @@ import json
 import logging
 import math
 import shutil
+import sqlite3
 from contextlib import asynccontextmanager
+from dataclasses import dataclass
+from typing import IO
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from .dispatcher import Dispatcher
-from .middleware import BodySizeLimit, IdenticalSubmitCache, ServerTiming
+from .middleware import AllowedHosts, BodyLimits, IdenticalSubmitCache, ServerTiming
 from .pool import DaskPool, LocalPool
 from .routes import meta, page, runs, steady
-from .routes.page import STATIC
+from .routes.page import PageFiles
 from .runner import is_complete
 from .services.errors import InvalidRequestError, QueueFullError, ServiceError
+from .services.steady_cache import SteadyCacheBound
 from .services.versions import code_version
 from .settings import Settings
 from .store import Store
@@ -36,8 +41,16 @@ from .store import Store
 log = logging.getLogger("service")
 
 
-class DataDirInUseError(RuntimeError):
+class ServiceStartError(RuntimeError):
+    """The service cannot start (the message says why, in one line)."""
+
+
+class DataDirInUseError(ServiceStartError):
     """Another service instance holds the data dir."""
+
+
+def _dir_error(settings: Settings, exc: OSError) -> ServiceStartError:
+    return ServiceStartError(f"cannot use the data dir {settings.data_dir}: {exc.strerror or exc}")
 
 
 def _lock_data_dir(settings: Settings):
@@ -47,8 +60,11 @@ def _lock_data_dir(settings: Settings):
     import fcntl
     import os
 
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
-    f = open(settings.data_dir / "service.lock", "a+")
+    try:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        f = open(settings.data_dir / "service.lock", "a+")
+    except OSError as exc:
+        raise _dir_error(settings, exc) from None
     try:
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -86,17 +102,85 @@ def _recover(settings: Settings, store: Store) -> dict[str, int]:
     return store.recover(max_attempts=settings.max_attempts, finished=finished)
 
 
-def _json_safe(value: object) -> object:
-    """A JSON-encodable copy: non-finite floats and unknown objects as strings."""
+def _text(value: str) -> str:
+    """``value`` as text UTF-8 can encode: a lone surrogate (which JSON's ``\\ud800``
+    escape can carry in) is shown as its escape."""
+    try:
+        value.encode("utf-8")
+        return value
+    except UnicodeEncodeError:
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def _json_safe(value: object, depth: int = 0) -> object:
+    """A JSON-encodable copy: non-finite floats, unknown objects and (below a few
+    levels) containers as strings, text made encodable."""
     if isinstance(value, float):
         return value if math.isfinite(value) else repr(value)
-    if isinstance(value, str | int | bool) or value is None:
+    if isinstance(value, str):
+        return _text(value)
+    if isinstance(value, int | bool) or value is None:
         return value
+    if depth >= 8:
+        return _text(repr(value)[:200])
     if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
+        return {_text(str(k)): _json_safe(v, depth + 1) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    return str(value)
+        return [_json_safe(v, depth + 1) for v in value]
+    return _text(str(value))
+
+
+@dataclass
+class Running:
+    """The long-lived parts of a started service instance."""
+
+    lock: IO
+    store: Store
+    dispatcher: Dispatcher
+    recovered: dict[str, int]
+    stopped: bool = False
+
+    def stop(self) -> None:
+        """Stop the dispatcher and the pool, close the store, release the data dir (once)."""
+        if self.stopped:
+            return
+        self.stopped = True
+        try:
+            self.dispatcher.stop()
+            self.store.close()
+        finally:
+            self.lock.close()
+
+
+def start_service(settings: Settings) -> Running:
+    """Lock the data dir, open the store, recover, start the pool and the dispatcher.
+
+    Raises :class:`ServiceStartError` (one line) when the data dir is in use or
+    unusable, the database is not a database, or the pool cannot start."""
+    lock = _lock_data_dir(settings)
+    store = None
+    try:
+        try:
+            store = Store(settings.database, progress_write_interval_s=settings.progress_write_interval_s)
+            counts = _recover(settings, store)
+        except sqlite3.DatabaseError as exc:
+            raise ServiceStartError(f"cannot open the run store {settings.database}: {exc}") from None
+        except OSError as exc:
+            raise _dir_error(settings, exc) from None
+        if any(counts.values()):
+            log.warning("recovered after an unclean stop: %s", counts)
+        try:
+            pool = make_pool(settings)
+        except RuntimeError as exc:
+            raise ServiceStartError(str(exc)) from None
+        dispatcher = Dispatcher(settings=settings, store=store, pool=pool)
+        dispatcher.start()
+    except BaseException:
+        if store is not None:
+            store.close()
+        lock.close()
+        raise
+    return Running(lock=lock, store=store, dispatcher=dispatcher, recovered=counts)
 
 
 def make_pool(settings: Settings):
@@ -106,22 +190,20 @@ def make_pool(settings: Settings):
     return LocalPool(settings.workers, settings.runner)
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """A service instance on ``settings`` (defaults: ./stz-service-data, one worker per core)."""
+def create_app(settings: Settings | None = None, *, started: Running | None = None) -> FastAPI:
+    """A service instance on ``settings`` (defaults: ./stz-service-data, one worker per core).
+
+    ``started`` is an instance already started by :func:`start_service` on the same
+    settings; without it the app starts one when its lifespan begins.  Either way
+    the app stops it when its lifespan ends."""
     settings = settings or Settings()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        lock = _lock_data_dir(settings)
-        store = Store(settings.database, progress_write_interval_s=settings.progress_write_interval_s)
-        counts = _recover(settings, store)
-        if any(counts.values()):
-            log.warning("recovered after an unclean stop: %s", counts)
-        dispatcher = Dispatcher(settings=settings, store=store, pool=make_pool(settings))
-        dispatcher.start()
-        app.state.store = store
-        app.state.dispatcher = dispatcher
-        app.state.recovered = counts
+        running = started if started is not None else start_service(settings)
+        app.state.store = running.store
+        app.state.dispatcher = running.dispatcher
+        app.state.recovered = running.recovered
         # the objects made at start-up (modules, models, schemas) live as long as the process:
         # moving them out of the collector's reach keeps full collections short
         gc.collect()
@@ -129,9 +211,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
-            dispatcher.stop()
-            store.close()
-            lock.close()
+            running.stop()
 
     app = FastAPI(
         title="STZ gouge service",
@@ -140,6 +220,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.steady_cache = SteadyCacheBound(
+        settings.steady_dir, max_entries=settings.steady_cache_entries, max_bytes=settings.steady_cache_bytes
+    )
 
     @app.exception_handler(ServiceError)
     async def service_error(request: Request, exc: ServiceError) -> JSONResponse:
@@ -158,11 +241,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
         detail = []
         for err in exc.errors():
-            item = {k: err[k] for k in ("type", "loc", "msg") if k in err}
+            item = {k: _json_safe(err[k]) for k in ("type", "loc", "msg") if k in err}
             if "input" in err:
                 item["input"] = _json_safe(err["input"])
             if "ctx" in err:
-                item["ctx"] = {k: _json_safe(v) for k, v in err["ctx"].items()}
+                item["ctx"] = _json_safe(err["ctx"])
             detail.append(item)
         return JSONResponse({"detail": detail}, status_code=422)
 
@@ -170,8 +253,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         headers = dict(exc.headers or {})
         if exc.status_code == 400 and "parsing the body" in str(exc.detail):
-            # a body that is not even text (bad UTF-8): answered like any other malformed JSON
-            detail = [{"type": "json_invalid", "loc": ["body"], "msg": "the body is not valid UTF-8 JSON"}]
+            # the JSON parser failed on something other than the JSON syntax: answered like
+            # any other malformed JSON, with the reason
+            cause = exc.__cause__
+            if isinstance(cause, UnicodeError):
+                msg = "the body is not valid UTF-8 JSON"
+            elif isinstance(cause, RecursionError):
+                msg = "the JSON body is nested too deeply"
+            else:
+                msg = f"the body could not be parsed as JSON ({type(cause).__name__})"
+            detail = [{"type": "json_invalid", "loc": ["body"], "msg": msg}]
             return JSONResponse({"detail": detail}, status_code=422)
         if exc.status_code == 405:
             # list every method of every route on this path, not just the first route's
@@ -185,8 +276,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (meta, runs, steady, page):
         app.include_router(module.router)
-    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    app.mount("/static", PageFiles(), name="static")
     app.add_middleware(IdenticalSubmitCache)
-    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(BodyLimits, max_bytes=settings.max_body_bytes, max_depth=settings.max_json_depth)
+    app.add_middleware(AllowedHosts, allowed=settings.allowed_hosts)
     app.add_middleware(ServerTiming)
     return app

@@ -1,4 +1,4 @@
-"""Typed dependencies: the settings, the store and the dispatcher of the app."""
+"""Typed dependencies: the settings, the store, the dispatcher and the steady-state cache bound of the app."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from .dispatcher import Dispatcher
+from .services.steady_cache import SteadyCacheBound
 from .settings import Settings
 from .store import Store
 
@@ -23,6 +24,11 @@ async def get_dispatcher(request: Request) -> Dispatcher:
     return request.app.state.dispatcher
 
 
+async def get_steady_cache(request: Request) -> SteadyCacheBound:
+    return request.app.state.steady_cache
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 StoreDep = Annotated[Store, Depends(get_store)]
 DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
+SteadyCacheDep = Annotated[SteadyCacheBound, Depends(get_steady_cache)]

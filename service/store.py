@@ -267,11 +267,15 @@ class Store:
         diagnostics: Mapping | None = None,
         finished_at: float | None = None,
     ) -> bool:
-        """running or queued -> a terminal status; False if the run had already ended."""
+        """running or queued -> a terminal status; False if the run had already ended.
+
+        A run that did not succeed keeps the last progress it showed (the live value,
+        which may be ahead of the one last written), so progress never goes back."""
+        live = self._live.get(run_id)
         with self._tx() as c:
             cur = c.execute(
                 "UPDATE runs SET status = ?, error = ?, run_time_s = ?, diagnostics = ?, finished_at = ?, "
-                "progress = CASE WHEN ? = 'succeeded' THEN 1.0 ELSE progress END "
+                "progress = CASE WHEN ? = 'succeeded' THEN 1.0 ELSE MAX(progress, COALESCE(?, progress)) END "
                 "WHERE id = ? AND status IN ('queued', 'running')",
                 (
                     status,
@@ -280,6 +284,7 @@ class Store:
                     json.dumps(json_finite(diagnostics)) if diagnostics is not None else None,
                     finished_at or time.time(),
                     status,
+                    live,
                     run_id,
                 ),
             )

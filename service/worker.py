@@ -9,6 +9,7 @@ computing on).  Cancelling or timing out a run kills the worker process.
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
 import traceback
@@ -28,6 +29,9 @@ def _watch_parent(parent_pid: int) -> None:
 
 def main(conn: Connection, runner_name: str, parent_pid: int) -> None:
     """Serve jobs until the pipe closes."""
+    # Ctrl-C in a terminal reaches the whole process group: the service stops its workers
+    # itself (through the pipe, or by killing them), so they ignore it
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
     from .runner import RUNNERS
 

@@ -176,3 +176,42 @@ def server(data_dir: Path, *args: str) -> Iterator[Server]:
         yield s
     finally:
         s.stop()
+
+
+#: The ``stz`` command as the console script runs it (``python -m stz_core.cli`` would load the CLI
+#: module twice, as ``__main__`` and by name, and miss the errors of plugin commands).
+STZ = [sys.executable, "-c", "import sys; from stz_core.cli import main; sys.exit(main())"]
+
+
+def serve_refusal(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    """Run ``stz serve ARGS`` that is expected to refuse to start; a server that starts
+    anyway is killed (by its process group) after ``timeout`` seconds and reported."""
+    cmd = [*STZ, "serve", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate(10)
+        raise AssertionError(f"stz serve {args} did not refuse within {timeout} s: {err.decode()}") from None
+    return subprocess.CompletedProcess(cmd, proc.returncode, out.decode(), err.decode())
+
+
+def raw_request(
+    port: int, method: str, path: str, body: bytes = b"", headers: dict[str, str] | None = None
+) -> tuple[int, bytes]:
+    """One HTTP/1.1 request with exactly the given headers (no Host unless given): status, body."""
+    import http.client
+
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+    try:
+        conn.putrequest(method, path, skip_host=True, skip_accept_encoding=True)
+        for name, value in (headers or {}).items():
+            conn.putheader(name, value)
+        if body or method in ("POST", "PUT"):
+            conn.putheader("Content-Length", str(len(body)))
+        conn.endheaders(body or None)
+        r = conn.getresponse()
+        return r.status, r.read()
+    finally:
+        conn.close()

@@ -1,13 +1,17 @@
-"""POST /steady and its figures."""
+"""POST /steady and its figures.
+
+Both use the steady-state cache inside its bound (:mod:`service.services.steady_cache`):
+after a request the least recently used entries beyond the bound are removed, and
+never one that a request is reading or writing.
+"""
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Path
-from fastapi.responses import FileResponse
+from fastapi import APIRouter, Path, Response
 
-from ..deps import SettingsDep
+from ..deps import SettingsDep, SteadyCacheDep
 from ..schemas.steady import SteadyCreate, SteadyPublic
 from ..services import steady as service
 
@@ -15,18 +19,28 @@ router = APIRouter(prefix="/steady", tags=["steady"])
 
 
 @router.post("", response_model=SteadyPublic, summary="homogeneous steady states against strain rate")
-def create_steady(body: SteadyCreate, settings: SettingsDep) -> SteadyPublic:
-    return service.compute_steady(request=body, settings=settings)
+def create_steady(body: SteadyCreate, settings: SettingsDep, bound: SteadyCacheDep) -> SteadyPublic:
+    with bound.using():
+        result = service.compute_steady(request=body, settings=settings)
+        bound.used(result.key)
+    bound.prune(keep=result.key)
+    return result
 
 
 @router.get(
     "/{key}/steady.{fmt}",
-    response_class=FileResponse,
+    response_class=Response,
     summary="the figure of a steady-state request",
     responses={404: {"description": "unknown key"}, 200: {"content": {"image/png": {}, "image/svg+xml": {}}}},
 )
 def steady_figure(
-    key: Annotated[str, Path(pattern=r"^[0-9a-f]{24}$")], fmt: Literal["png", "svg"], settings: SettingsDep
-) -> FileResponse:
-    path = service.steady_figure_path(key=key, fmt=fmt, settings=settings)
-    return FileResponse(path, media_type="image/png" if fmt == "png" else "image/svg+xml")
+    key: Annotated[str, Path(pattern=r"^[0-9a-f]{24}$")],
+    fmt: Literal["png", "svg"],
+    settings: SettingsDep,
+    bound: SteadyCacheDep,
+) -> Response:
+    with bound.using():
+        path = service.steady_figure_path(key=key, fmt=fmt, settings=settings)
+        content = path.read_bytes()  # read inside the bound: the entry cannot be removed meanwhile
+        bound.used(key)
+    return Response(content, media_type="image/png" if fmt == "png" else "image/svg+xml")
