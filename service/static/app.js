@@ -1,7 +1,15 @@
 "use strict";
 // The service's page: plain JavaScript on the JSON API, no build step.
 const $ = (id) => document.getElementById(id);
-const state = { parameters: [], scenarios: {}, source: null, current: null };
+const state = { parameters: [], scenarios: {}, source: null, current: null, compare: new Map() };
+const SVG_NS = "http://www.w3.org/2000/svg";
+// Colours of the overlaid runs, in the order they were picked.
+const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2"];
+// The compared quantities: a column of timeseries.csv, its axis label and its scale to the axis unit.
+const CHARTS = [
+  { svg: "compare-stress", column: "shear_stress", label: "shear stress τ (MPa)", scale: 1e-6 },
+  { svg: "compare-localization", column: "localization_fraction", label: "localization fraction", scale: 1 },
+];
 
 async function api(path, options) {
   const response = await fetch(path, options);
@@ -174,6 +182,18 @@ async function refreshRuns() {
   for (const run of r.body.items) {
     const tr = document.createElement("tr");
     tr.className = "clickable";
+    tr.dataset.run = run.id;
+    const pick = document.createElement("td");
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.className = "compare-pick";
+    box.title = run.status === "succeeded" ? "overlay this run in the comparison" : "only succeeded runs can be compared";
+    box.disabled = run.status !== "succeeded";
+    box.checked = state.compare.has(run.id);
+    box.addEventListener("click", (e) => e.stopPropagation());
+    box.addEventListener("change", () => togglePick(run, box));
+    pick.appendChild(box);
+    tr.appendChild(pick);
     const created = new Date(run.timings.created_at * 1000).toLocaleString();
     const cells = [created, run.id.slice(0, 8), run.scenario || "(custom)", run.status,
       `${Math.round(100 * run.progress)} %`, run.timings.run_time_s != null ? run.timings.run_time_s.toFixed(2) + " s" : ""];
@@ -185,6 +205,151 @@ async function refreshRuns() {
     tr.addEventListener("click", () => showRun(run));
     body.appendChild(tr);
   }
+}
+
+// --- comparing runs ---------------------------------------------------------
+function parseCsv(text) {
+  // timeseries.csv: a header of column names, then rows of numbers (non-finite ones as nan/inf)
+  const lines = text.trim().split(/\r?\n/);
+  const names = lines[0].split(",");
+  const columns = Object.fromEntries(names.map((n) => [n, []]));
+  for (const line of lines.slice(1)) {
+    const cells = line.split(",");
+    names.forEach((n, i) => columns[n].push(Number.parseFloat(cells[i])));
+  }
+  return columns;
+}
+
+function runLabel(run) {
+  return `${run.scenario || "(custom)"} · ${run.id.slice(0, 8)}`;
+}
+
+async function togglePick(run, box) {
+  $("compare-message").textContent = "";
+  if (!box.checked) {
+    state.compare.delete(run.id);
+    drawComparison();
+    return;
+  }
+  state.compare.set(run.id, { run, series: null });
+  let response;
+  try {
+    response = await fetch(run.links.data["timeseries.csv"]);
+  } catch (e) {
+    response = null;
+  }
+  if (!state.compare.has(run.id)) return; // unticked meanwhile
+  if (!response || !response.ok) {
+    state.compare.delete(run.id);
+    box.checked = false;
+    $("compare-message").textContent = `could not load the time series of run ${run.id.slice(0, 8)}` +
+      (response ? ` (${response.status})` : "");
+    drawComparison();
+    return;
+  }
+  state.compare.get(run.id).series = parseCsv(await response.text());
+  drawComparison();
+}
+
+function clearComparison() {
+  state.compare.clear();
+  for (const box of document.querySelectorAll("input.compare-pick")) box.checked = false;
+  drawComparison();
+}
+
+function niceTicks(lo, hi, count) {
+  // about `count` round tick values covering [lo, hi]
+  const span = hi - lo;
+  const raw = span / Math.max(1, count);
+  const mag = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((st) => span / st <= count) || 10 * mag;
+  const ticks = [];
+  for (let t = Math.ceil(lo / step - 1e-9) * step; t <= hi + step * 1e-9; t += step) ticks.push(Number(t.toPrecision(12)));
+  return ticks;
+}
+
+function svgEl(name, attrs, text) {
+  const el = document.createElementNS(SVG_NS, name);
+  for (const [k, v] of Object.entries(attrs)) el.setAttribute(k, v);
+  if (text !== undefined) el.textContent = text;
+  return el;
+}
+
+function drawChart(chart, entries) {
+  // one chart: every picked run's curve of chart.column against strain, on shared axes;
+  // the data range and plot box are kept as data-* attributes of the svg
+  const svg = $(chart.svg);
+  svg.textContent = "";
+  const W = 544, H = 352, box = { left: 64, top: 14, width: 460, height: 290 };
+  svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+  let xmin = Infinity, xmax = -Infinity, ymin = 0, ymax = -Infinity;
+  for (const { series } of entries) {
+    const xs = series.strain, ys = series[chart.column] || [];
+    xs.forEach((x, i) => {
+      const y = ys[i] * chart.scale;
+      if (!Number.isFinite(x) || !Number.isFinite(y)) return;
+      xmin = Math.min(xmin, x); xmax = Math.max(xmax, x);
+      ymin = Math.min(ymin, y); ymax = Math.max(ymax, y);
+    });
+  }
+  if (!Number.isFinite(xmax)) { xmin = 0; xmax = 1; ymax = 1; }
+  if (xmax <= xmin) xmax = xmin + 1;
+  if (ymax <= ymin) ymax = ymin + 1;
+  ymax += 0.05 * (ymax - ymin);
+  Object.assign(svg.dataset, { xmin, xmax, ymin, ymax, left: box.left, top: box.top, width: box.width, height: box.height });
+  const px = (x) => box.left + (x - xmin) / (xmax - xmin) * box.width;
+  const py = (y) => box.top + box.height - (y - ymin) / (ymax - ymin) * box.height;
+  for (const t of niceTicks(xmin, xmax, 6)) {
+    svg.appendChild(svgEl("line", { class: "grid", x1: px(t), x2: px(t), y1: box.top, y2: box.top + box.height }));
+    svg.appendChild(svgEl("text", { x: px(t), y: box.top + box.height + 15, "text-anchor": "middle" }, fmt(t)));
+  }
+  for (const t of niceTicks(ymin, ymax, 5)) {
+    svg.appendChild(svgEl("line", { class: "grid", x1: box.left, x2: box.left + box.width, y1: py(t), y2: py(t) }));
+    svg.appendChild(svgEl("text", { x: box.left - 6, y: py(t) + 4, "text-anchor": "end" }, fmt(t)));
+  }
+  svg.appendChild(svgEl("rect", { class: "axis", x: box.left, y: box.top, width: box.width, height: box.height, fill: "none" }));
+  svg.appendChild(svgEl("text", { x: box.left + box.width / 2, y: H - 8, "text-anchor": "middle" }, "imposed shear strain γ"));
+  svg.appendChild(svgEl("text", { x: 14, y: box.top + box.height / 2, "text-anchor": "middle",
+    transform: `rotate(-90 14 ${box.top + box.height / 2})` }, chart.label));
+  for (const { run, series, colour } of entries) {
+    const xs = series.strain, ys = series[chart.column] || [];
+    let d = "", pen = "M";
+    xs.forEach((x, i) => {
+      const y = ys[i] * chart.scale;
+      if (!Number.isFinite(x) || !Number.isFinite(y)) { pen = "M"; return; }
+      d += `${pen}${px(x).toFixed(2)} ${py(y).toFixed(2)} `;
+      pen = "L";
+    });
+    const path = svgEl("path", { class: "curve", d: d.trim(), stroke: colour, "data-run": run.id });
+    path.appendChild(svgEl("title", {}, runLabel(run)));
+    svg.appendChild(path);
+  }
+}
+
+function drawComparison() {
+  const entries = [];
+  let i = 0;
+  for (const entry of state.compare.values()) {
+    entry.colour = PALETTE[i++ % PALETTE.length];
+    if (entry.series) entries.push(entry);
+  }
+  const legend = $("compare-legend");
+  legend.textContent = "";
+  for (const { run, colour } of entries) {
+    const li = document.createElement("li");
+    li.dataset.run = run.id;
+    const swatch = document.createElement("span");
+    swatch.className = "swatch";
+    swatch.style.background = colour;
+    li.appendChild(swatch);
+    li.appendChild(document.createTextNode(runLabel(run)));
+    legend.appendChild(li);
+  }
+  $("compare-charts").hidden = entries.length === 0;
+  $("compare-clear").hidden = state.compare.size === 0;
+  $("compare-hint").hidden = entries.length > 0;
+  for (const chart of CHARTS) drawChart(chart, entries);
+  document.body.dataset.compared = String(entries.length);
 }
 
 async function init() {
@@ -210,6 +375,7 @@ async function init() {
   $("run-form").addEventListener("submit", submitRun);
   $("cancel-button").addEventListener("click", cancelRun);
   $("refresh").addEventListener("click", refreshRuns);
+  $("compare-clear").addEventListener("click", clearComparison);
   refreshRuns();
   document.body.dataset.ready = "true";
 }
