@@ -143,7 +143,22 @@ def _keys(root) -> set[str]:
     return {p.name for p in root.iterdir() if KEY.match(p.name)} if root.exists() else set()
 
 
-def test_the_steady_cache_keeps_the_least_recently_used_out(tmp_path):
+@pytest.fixture
+def fake_steady(monkeypatch):
+    """Stand-ins for the steady-state maths and figure: these tests are about the cache."""
+    from stz_core.steady import SteadyState
+
+    def curves(params, rates, cases):
+        return [SteadyState(case, float(r), 0.2, 0.1) for case in cases for r in rates]
+
+    def figure(path, rows, title=""):
+        path.write_bytes(b"\x89PNG fake " + title.encode())
+
+    monkeypatch.setattr("service.services.steady.steady_curves", curves)
+    monkeypatch.setattr("stz_core.plotting.steady_figure", figure)
+
+
+def test_the_steady_cache_keeps_the_least_recently_used_out(tmp_path, fake_steady):
     with client(tmp_path, steady_cache_entries=3) as c:
         root = tmp_path / "data" / "steady"
         made = [_steady(c, float(r)) for r in (1, 2, 3, 4)]
@@ -169,7 +184,7 @@ def test_the_steady_cache_is_bounded_in_bytes(tmp_path):
         assert c.get(second["figures"]["svg"]).status_code == 200
 
 
-def test_concurrent_steady_requests_stay_within_the_bound(tmp_path):
+def test_concurrent_steady_requests_stay_within_the_bound(tmp_path, fake_steady):
     with client(tmp_path, steady_cache_entries=2, workers=1) as c:
         root = tmp_path / "data" / "steady"
         statuses: list[int] = []
@@ -185,13 +200,13 @@ def test_concurrent_steady_requests_stay_within_the_bound(tmp_path):
                 with lock:
                     statuses.extend(got)
 
-        threads = [threading.Thread(target=worker, args=(k,)) for k in range(3)]
+        threads = [threading.Thread(target=worker, args=(k,)) for k in range(6)]
         for t in threads:
             t.start()
         for t in threads:
             t.join(120)
-        assert len([s for s in statuses]) >= 12 and all(s in (200, 404) for s in statuses), statuses
-        assert statuses.count(200) >= 12  # every POST answered
+        assert all(s in (200, 404) for s in statuses), statuses
+        assert statuses.count(200) >= 24  # every POST answered
         assert len(_keys(root)) <= 2
 
 
@@ -262,3 +277,71 @@ def test_a_real_server_checks_the_host_header(tmp_path):
         status, body = raw_request(s.port, "GET", "/health", headers={"Host": "rebound.example"})
         assert status == 400 and b"rebound.example" in body
         assert raw_request(s.port, "GET", "/", headers={})[0] == 400  # no Host at all
+
+
+# --- all of it at once -------------------------------------------------------------------------
+#: Clients at once, and requests each, of the concurrent test.
+ABUSE_CLIENTS, ABUSE_REQUESTS_PER_CLIENT = 8, 60
+
+
+def test_concurrent_good_and_bad_requests_get_their_status_and_never_5xx(tmp_path):
+    """Many clients at once, each sending every kind of request in turn, against a real
+    ``stz serve``: each kind gets its documented status, no answer is a 5xx and the log
+    has no traceback."""
+    from collections import Counter
+
+    n_threads, per_thread = ABUSE_CLIENTS, ABUSE_REQUESTS_PER_CLIENT
+    args = ("--workers", "1", "--runner", "stub", "--stub-delay", "0.02", "--max-queue", "10000")
+    args += ("--allowed-host", "127.0.0.1")
+    with server(tmp_path / "data", *args) as s:
+        done = s.post("/runs", {"parameters": TINY})[1]
+        s.wait(done["id"], ("succeeded",))
+        good = json.dumps({"parameters": TINY}).encode()
+        host = {"Host": f"127.0.0.1:{s.port}"}
+        js = {**host, "Content-Type": "application/json"}
+        kinds = {
+            "health": ("GET", "/health", b"", host, 200),
+            "poll": ("GET", f"/runs/{done['id']}", b"", host, 200),
+            "identical": ("POST", "/runs", good, js, 200),
+            "identical as text/plain": ("POST", "/runs", good, {**host, "Content-Type": "text/plain"}, 422),
+            "lone surrogate": ("POST", "/runs", rb'{"scenario": "\ud800"}', js, 422),
+            "deep nesting": ("POST", "/runs", _nested(5000), js, 422),
+            "malformed JSON": ("POST", "/runs", b'{"parameters": ', js, 422),
+            "bad UTF-8": ("POST", "/runs", b'{"scenario": "\xff"}', js, 422),
+            "NaN": ("POST", "/runs", b'{"parameters": {"rho": NaN}}', js, 422),
+            "too large": ("POST", "/runs", b'{"pad": "' + b"x" * 70_000 + b'"}', js, 413),
+            "package file": ("GET", "/static/__init__.py", b"", host, 404),
+            "wrong host": ("GET", "/health", b"", {"Host": "rebound.example"}, 400),
+            "cancel ended": ("DELETE", f"/runs/{done['id']}", b"", host, 409),
+            "new run": ("POST", "/runs", None, js, 202),
+        }
+        names = list(kinds)
+        seen: Counter = Counter()
+        wrong: list[str] = []
+        lock = threading.Lock()
+
+        def client_thread(k: int) -> None:
+            for i in range(per_thread):
+                name = names[(k + i) % len(names)]
+                method, path, body, headers, want = kinds[name]
+                if body is None:  # a distinct new run
+                    strain_end = 0.5 + 1e-4 * (k * per_thread + i)
+                    body = json.dumps({"parameters": {**TINY, "strain_end": strain_end}}).encode()
+                status, _ = raw_request(s.port, method, path, body, headers)
+                with lock:
+                    seen[status] += 1
+                    if status != want:
+                        wrong.append(f"{name}: {status} (want {want})")
+
+        threads = [threading.Thread(target=client_thread, args=(k,)) for k in range(n_threads)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(120)
+        assert s.get("/health")[1]["status"] == "ok"
+    total = sum(seen.values())
+    print(f"\n{total} requests from {n_threads} clients at once: {dict(sorted(seen.items()))}")
+    assert total == n_threads * per_thread
+    assert not wrong, wrong
+    assert not [c for c in seen if c >= 500]
+    assert "Traceback" not in s.log.read_text()

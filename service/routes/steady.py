@@ -1,12 +1,13 @@
 """POST /steady and its figures.
 
 Both use the steady-state cache inside its bound (:mod:`service.services.steady_cache`):
-after a request the least recently used entries beyond the bound are removed, and
-never one that a request is reading or writing.
+after a request that added an entry the least recently used entries beyond the bound
+are removed, and never one that a request is reading or writing.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Path, Response
@@ -20,10 +21,12 @@ router = APIRouter(prefix="/steady", tags=["steady"])
 
 @router.post("", response_model=SteadyPublic, summary="homogeneous steady states against strain rate")
 def create_steady(body: SteadyCreate, settings: SettingsDep, bound: SteadyCacheDep) -> SteadyPublic:
+    started = time.time() - 1.0  # file times may be coarser than the clock
     with bound.using():
         result = service.compute_steady(request=body, settings=settings)
-        bound.used(result.key)
-    bound.prune(keep=result.key)
+        grew = bound.used(result.key, since=started)
+    if grew:  # an answer from the cache leaves its size as it was
+        bound.prune(keep=result.key)
     return result
 
 

@@ -15,6 +15,7 @@ import os
 import re
 import shutil
 import threading
+import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -26,10 +27,10 @@ KEY = re.compile(r"^[0-9a-f]{24}$")
 
 @dataclass(frozen=True)
 class Entry:
-    """One cached request: its key, its last use (Unix seconds) and its size."""
+    """One cached request: its key, its last use (Unix ns) and its size in bytes."""
 
     key: str
-    used_at: float
+    used_at: int
     size: int
 
 
@@ -47,17 +48,31 @@ def entries(root: Path) -> list[Entry]:
             if not os.path.isfile(os.path.join(folder.path, "steady.json")):
                 continue
             size = sum(f.stat().st_size for f in os.scandir(folder.path) if f.is_file(follow_symlinks=False))
-            found.append(Entry(folder.name, folder.stat().st_mtime, size))
+            found.append(Entry(folder.name, folder.stat().st_mtime_ns, size))
         except FileNotFoundError:  # removed meanwhile
             continue
     return found
 
 
+_last_use_ns = 0
+_clock = threading.Lock()
+
+
+def _now_ns() -> int:
+    """The time of a use, in ns: later than every earlier one (the file system's own
+    clock is coarse, so two uses in a row could otherwise share a time)."""
+    global _last_use_ns
+    with _clock:
+        _last_use_ns = max(time.time_ns(), _last_use_ns + 1)
+        return _last_use_ns
+
+
 def touch(root: Path, key: str) -> None:
     """Mark the entry ``key`` as just used (its folder's modification time)."""
     if KEY.match(key):
+        now = _now_ns()
         try:
-            os.utime(root / key)
+            os.utime(root / key, ns=(now, now))
         except FileNotFoundError:
             pass
 
@@ -120,9 +135,17 @@ class SteadyCacheBound:
                 self._readers -= 1
                 self._cond.notify_all()
 
-    def used(self, key: str) -> None:
-        """Call inside :meth:`using` after the entry ``key`` was computed or read."""
+    def used(self, key: str, *, since: float | None = None) -> bool:
+        """Call inside :meth:`using` after the entry ``key`` was computed or read: marks
+        it recent.  True if its ``steady.json`` was written at or after ``since`` (Unix
+        seconds), that is, the entry is new and the cache may have grown."""
         touch(self.root, key)
+        if since is None:
+            return False
+        try:
+            return (self.root / key / "steady.json").stat().st_mtime >= since
+        except FileNotFoundError:
+            return False
 
     def prune(self, keep: str | None = None) -> list[str]:
         """Bring the cache within its bounds (call outside :meth:`using`)."""
