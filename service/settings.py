@@ -38,7 +38,7 @@ MAX_STUB_DELAY_S = 3600.0
 MAX_JSON_DEPTH = 32
 #: Most cached steady-state requests kept on disk, and their most bytes (least recently used go first).
 STEADY_CACHE_ENTRIES = 200
-STEADY_CACHE_BYTES = 200 * 1024 * 1024
+STEADY_CACHE_BYTES = 100 * 1024 * 1024
 
 Runner = Literal["stz", "stub"]
 _HOST_NAME = re.compile(r"^(\*\.)?(?!-)[A-Za-z0-9-]{1,63}(?<!-)(\.(?!-)[A-Za-z0-9-]{1,63}(?<!-))*\.?$")
