@@ -150,3 +150,15 @@ def test_port_zero_picks_a_free_port_and_says_which(tmp_path):
             rest = proc.communicate(timeout=5)[1].decode()
     assert proc.returncode == 130 and "Traceback" not in rest, rest
     assert rest.strip().splitlines()[-1] == "stz: interrupted"
+
+
+def test_a_run_store_that_is_not_a_database_is_refused_in_one_line(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "runs.sqlite").write_bytes(b"not a database, but not empty either\n" * 100)
+    done = serve_refusal("--data-dir", str(data), "--port", str(free_port()), "--workers", "1")
+    assert done.returncode == 2, done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert line == f"stz: error: cannot open the run store {data / 'runs.sqlite'}: file is not a database"
+    # nothing was lost: the file is as it was
+    assert (data / "runs.sqlite").read_bytes() == b"not a database, but not empty either\n" * 100
