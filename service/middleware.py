@@ -105,9 +105,9 @@ class AllowedHosts:
         if scope["type"] == "websocket":
             return await send({"type": "websocket.close", "code": 1008})
         shown = value.decode("latin-1")[:100] if value else "(none)"
-        await send_json(
-            send, 400, {"detail": f"host {shown!r} is not allowed (allowed: {', '.join(self.allowed)})"}
-        )
+        # the allowed names are not listed: the page that sent the request may read the answer
+        detail = f"host {shown!r} is not allowed; stz serve --allowed-host NAME allows a host"
+        await send_json(send, 400, {"detail": detail})
 
 
 def replay_body(body: bytes, receive):

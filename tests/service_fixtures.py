@@ -63,6 +63,11 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+#: The ``stz`` command as the console script runs it (``python -m stz_core.cli`` would load the CLI
+#: module twice, as ``__main__`` and by name, and miss the errors of plugin commands).
+STZ = [sys.executable, "-c", "import sys; from stz_core.cli import main; sys.exit(main())"]
+
+
 class Server:
     """``stz serve`` in a subprocess, listening on 127.0.0.1."""
 
@@ -76,9 +81,7 @@ class Server:
 
     def start(self, timeout: float = 60.0) -> Server:
         cmd = [
-            sys.executable,
-            "-m",
-            "stz_core.cli",
+            *STZ,
             "serve",
             "--host",
             "127.0.0.1",
@@ -176,11 +179,6 @@ def server(data_dir: Path, *args: str) -> Iterator[Server]:
         yield s
     finally:
         s.stop()
-
-
-#: The ``stz`` command as the console script runs it (``python -m stz_core.cli`` would load the CLI
-#: module twice, as ``__main__`` and by name, and miss the errors of plugin commands).
-STZ = [sys.executable, "-c", "import sys; from stz_core.cli import main; sys.exit(main())"]
 
 
 def serve_refusal(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:

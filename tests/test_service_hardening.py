@@ -245,6 +245,7 @@ def test_allowed_hosts_refuse_other_host_headers(tmp_path):
         for host in ("testserver", "evil.example", "example.org", "localhost.evil.example", "127.0.0.2"):
             r = c.get("/health", headers={"host": host})
             assert r.status_code == 400 and "is not allowed" in r.json()["detail"], host
+            assert "localhost" not in r.text.replace(host, "")  # the allowed names are not disclosed
         # refused before anything else: a POST with a good body
         r = c.post("/runs", json={"parameters": TINY}, headers={"host": "evil.example"})
         assert r.status_code == 400
