@@ -14,6 +14,8 @@ import socket
 import sys
 from pathlib import Path
 
+#: Seconds open connections (event streams stay open while a run lasts) get to end after Ctrl-C.
+GRACEFUL_SHUTDOWN_S = 3
 #: uvicorn's log levels.
 LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 #: The ``stz serve`` flag of each setting, for messages.
@@ -165,7 +167,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 f"stz serve: listening on http://{shown}:{port}/ (data dir {settings.data_dir})",
                 file=sys.stderr,
             )
-            config = uvicorn.Config(app, host=host, port=port, log_level=args.log_level, access_log=False)
+            config = uvicorn.Config(
+                app,
+                host=host,
+                port=port,
+                log_level=args.log_level,
+                access_log=False,
+                timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
+            )
             server = uvicorn.Server(config)
             server.run(sockets=[sock])
         finally:

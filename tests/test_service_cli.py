@@ -162,3 +162,38 @@ def test_a_run_store_that_is_not_a_database_is_refused_in_one_line(tmp_path):
     assert line == f"stz: error: cannot open the run store {data / 'runs.sqlite'}: file is not a database"
     # nothing was lost: the file is as it was
     assert (data / "runs.sqlite").read_bytes() == b"not a database, but not empty either\n" * 100
+
+
+def test_ctrl_c_stops_the_service_while_an_event_stream_is_open(tmp_path):
+    import contextlib
+    import http.client
+    import signal
+    import threading
+    import time
+    import urllib.request
+
+    from service_fixtures import Server
+
+    s = Server(tmp_path / "data", "--workers", "1", "--runner", "stub", "--stub-delay", "60").start()
+    try:
+        rid = s.post("/runs", {"parameters": {"n_cells": 30}})[1]["id"]
+        s.wait(rid, ("running",))
+        stream = urllib.request.urlopen(f"{s.base}/runs/{rid}/events", timeout=60)
+
+        def read_to_the_end() -> None:
+            with contextlib.suppress(OSError, http.client.HTTPException):  # cut off at the stop
+                stream.read()
+
+        threading.Thread(target=read_to_the_end, daemon=True).start()  # keep it open, reading
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        os.kill(s.proc.pid, signal.SIGINT)
+        code = s.proc.wait(20)  # it used to wait for the stream to end: the run's whole minute
+        assert code == 130 and time.monotonic() - t0 < 10
+        stream.close()
+    finally:
+        s.stop()
+    # the run that was running is requeued on the next start, as after any stop
+    with server(tmp_path / "data", "--workers", "1", "--runner", "stub") as s2:
+        rec = s2.get(f"/runs/{rid}")[1]
+        assert rec["resumed"] is True
