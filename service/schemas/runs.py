@@ -7,6 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from stz_core import results
 from stz_core.scenarios import SCENARIOS
 
 from .parameters import ParameterOverrides, PresetName, ResolvedParameters
@@ -41,9 +42,10 @@ class FigureFile(StrEnum):
 class DataFile(StrEnum):
     """The data files of a run (fixed names)."""
 
-    timeseries = "timeseries.csv"
-    fields = "fields.npz"
-    summary = "summary.json"
+    timeseries = results.RUN_TIMESERIES
+    fields = results.RUN_FIELDS
+    netcdf = results.RUN_NETCDF
+    summary = results.RUN_SUMMARY
 
 
 class RunCreate(BaseModel):
