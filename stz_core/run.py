@@ -1,8 +1,9 @@
 """One run of the layer through a loading history: the engine, with no I/O.
 
 The run integrates one implicit solve per smooth piece of the loading history
-(pieces end at the schedules' knots) and samples the outputs by the solver's
-dense output at equal intervals of imposed strain.
+(pieces end at the schedules' knots) and samples the state by the solver's
+dense output at equal intervals of imposed strain; the outputs are then
+computed for all output times at once.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .diagnostics import RunDiagnostics, run_diagnostics
+from . import model as mdl
+from .diagnostics import RunDiagnostics, band_width, localization_fraction, run_diagnostics
+from .integrators import LinearInputs
 from .layer import GougeLayer, LayerState, WorkCounters
 from .loading import LoadingHistory, time_at_strain
 from .registry import resolve
@@ -76,10 +79,10 @@ def run(
     t_end = float(t_out[-1])
     cuts = [0.0] + [b for b in loading.breakpoints() if 0.0 < b < t_end] + [t_end]
     state = layer.get_state()
-    y = state.y
+    x = state.x
     hint = state.next_step
-    samples = np.empty((t_out.size, y.size))
-    samples[0] = y
+    samples = np.empty((t_out.size, x.size))
+    samples[0] = x
     on_step = None
     if progress is not None:
         last = [0.0]
@@ -94,26 +97,61 @@ def run(
         if b <= a:
             continue
         sel = np.nonzero((t_out > a) & (t_out <= b))[0]
-        chunk = t_out[sel]
-        y, hint, got = layer.integrate(y, a, b, loading.piece(a, b), hint, chunk, on_step)
-        if got is not None and sel.size:
-            samples[sel] = got
+        inputs = LinearInputs.of_piece(a, b, loading.piece(a, b))
+        sol = layer.integrate(x, a, b, inputs, hint, t_out[sel], on_step)
+        x, hint = sol.x, sol.next_step
+        if sol.samples is not None and sel.size:
+            samples[sel] = sol.samples
     if progress is not None:
         progress(1.0)
-    g_in = np.array([loading.strain_rate(t) for t in t_out])
-    r_in = np.array([loading.rho(t) for t in t_out])
-    outs = [layer.outputs_of(t, s, r, g) for t, s, r, g in zip(t_out, samples, r_in, g_in, strict=True)]
-    series = {name: np.array([getattr(o, name) for o in outs]) for name in SERIES[:10]}
-    series["strain_rate"] = g_in
-    series["rho"] = r_in
-    chi = np.array([o.chi for o in outs])
-    gpl = np.array([o.plastic_strain_rate for o in outs])
+    # the schedules are piecewise linear: np.interp over all times is Schedule.__call__ at each
+    g_in = np.interp(t_out, loading.strain_rate.times, loading.strain_rate.values)
+    r_in = np.interp(t_out, loading.rho.times, loading.rho.values)
+    series, chi, gpl = _outputs(layer, t_out, samples, g_in, r_in)
     diag = run_diagnostics(
         series["strain"], series["shear_stress"], series["localization_fraction"], series["band_width"]
     )
-    final = LayerState(t_end, y, hint, float(g_in[-1]), float(r_in[-1]))
+    final = LayerState(t_end, x, hint, float(g_in[-1]), float(r_in[-1]))
     return RunResult(
         params=p, y=layer.grid.y, series=series, chi=chi, plastic_strain_rate=gpl,
         diagnostics=diag, counters=layer.counters, wall_time=_time.perf_counter() - t_start,
         final_state=final, loading=loading,
     )
+
+
+def _outputs(
+    layer: GougeLayer, t: np.ndarray, xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """The series, chi and plastic-rate fields of a run, for all output times at once
+    (the same quantities as :meth:`GougeLayer.outputs_of`; compiled with the compiled engine)."""
+    n = layer.n
+    L = layer.grid.thickness
+    y = layer.grid.y
+    chi = xs[:, :n].copy()
+    mu = xs[:, n].copy()
+    if layer.engine == "compiled":
+        from . import kernels
+
+        k = xs.shape[0]
+        gpl, loc, bw = np.empty((k, n)), np.empty(k), np.empty(k)
+        kernels.outputs(np.ascontiguousarray(xs), strain_rate, rho, kernels.constants_array(layer.model),
+                        y, layer.window, L, gpl, loc, bw)
+    else:
+        gpl = mdl.plastic_rates(layer.model, xs, strain_rate, rho)
+        loc = np.array([localization_fraction(y, g, layer.window, L) for g in gpl])
+        bw = np.array([band_width(y, g) for g in gpl])
+    series = {
+        "time": np.asarray(t, dtype=float).copy(),
+        "strain": xs[:, n + 2].copy(),
+        "shear_stress": mu * float(layer.params["pressure"]),
+        "mu": mu,
+        "slip": L * xs[:, n + 1],
+        "localization_fraction": loc,
+        "band_width": bw,
+        "chi_max": chi.max(axis=1),
+        "chi_mean": chi.mean(axis=1),
+        "mean_plastic_strain_rate": gpl.mean(axis=1),
+        "strain_rate": strain_rate,
+        "rho": rho,
+    }
+    return series, chi, gpl

@@ -1,0 +1,353 @@
+"""Compiled variable-order BDF integrator for the layer (the compiled engine's stepper).
+
+The algorithm is that of scipy's ``BDF`` (variable order 1-5 on the quasi-constant
+step size with NDF corrections, modified Newton iterations, an error estimate
+from the last difference, step and order selection, and the backward-difference
+interpolant as dense output), transcribed step for step, with the model's
+analytic Jacobian and the O(N) bordered-tridiagonal solve of
+:mod:`stz_core.kernels` in place of SuperLU.
+
+The integrator's whole state lives in arrays (``D``, ``fs``, ``iv`` and the
+Jacobian and factor workspaces) so that it can run in chunks of steps: the
+Python side gets control back between chunks (progress reports, cancellation).
+Inputs on a piece are linear in time: strain_rate = g0 + gs (t - tg),
+rho = max(0, r0 + rs (t - tg)), as :meth:`stz_core.loading.LoadingHistory.piece`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kernels, numba_cache
+
+njit = numba_cache.njit
+
+MAX_ORDER = 5
+NEWTON_MAXITER = 4
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+EPS = float(np.finfo(float).eps)
+
+# float state fs
+F_T, F_H, F_TOLD, F_TBOUND, F_RTOL, F_ATOL, F_NEWTON_TOL = range(7)
+F_G0, F_GS, F_TG, F_R0, F_RS = range(7, 12)
+N_F = 12
+# integer state iv
+I_ORDER, I_NEQ, I_LU, I_STATUS, I_NFEV, I_NJEV, I_NLU, I_NSTEPS, I_KEVAL, I_JAC_STALE = range(10)
+N_I = 10
+# status values
+RUNNING, FINISHED, TOO_SMALL_STEP = 0, 1, -1
+
+_KAPPA = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
+GAMMA = np.concatenate(([0.0], np.cumsum(1.0 / np.arange(1, MAX_ORDER + 1))))
+ALPHA = (1.0 - _KAPPA) * GAMMA
+ERROR_CONST = _KAPPA * GAMMA + 1.0 / np.arange(1, MAX_ORDER + 2)
+
+
+@njit
+def _inputs(fs: np.ndarray, t: float):
+    g = fs[F_G0] + fs[F_GS] * (t - fs[F_TG])
+    r = max(0.0, fs[F_R0] + fs[F_RS] * (t - fs[F_TG]))
+    return g, r
+
+
+@njit
+def _norm(v: np.ndarray, scale: np.ndarray) -> float:
+    s = 0.0
+    for i in range(v.size):
+        q = v[i] / scale[i]
+        s += q * q
+    return math.sqrt(s / v.size)
+
+
+@njit
+def _compute_R(order: int, factor: float) -> np.ndarray:
+    M = np.zeros((order + 1, order + 1))
+    M[0, :] = 1.0
+    for i in range(1, order + 1):
+        for j in range(1, order + 1):
+            M[i, j] = (i - 1 - factor * j) / i
+    for i in range(1, order + 1):
+        for j in range(order + 1):
+            M[i, j] *= M[i - 1, j]
+    return M
+
+
+@njit
+def change_D(D: np.ndarray, order: int, factor: float) -> None:
+    """Rescale the differences to a new step size (h_new = factor h)."""
+    R = _compute_R(order, factor)
+    U = _compute_R(order, 1.0)
+    RU = R @ U
+    n = D.shape[1]
+    tmp = np.zeros((order + 1, n))
+    for i in range(order + 1):
+        for k in range(order + 1):
+            w = RU[k, i]
+            if w != 0.0:
+                for j in range(n):
+                    tmp[i, j] += w * D[k, j]
+    D[: order + 1, :] = tmp
+
+
+@njit
+def _fun(fs, iv, x, t, c, g, out):
+    iv[I_NFEV] += 1
+    sr, rho = _inputs(fs, t)
+    kernels.rhs(x, sr, rho, c, g, out)
+
+
+@njit
+def _jac(fs, iv, x, t, c, w, jac):
+    iv[I_NJEV] += 1
+    sr, rho = _inputs(fs, t)
+    kernels.jacobian(x, sr, rho, c, w, jac)
+
+
+@njit
+def init(x0, t0, t_bound, first_step, rtol, atol, inputs, c, D, fs, iv, jac, w, g):
+    """Start an integration of x' = f(t, x) from (t0, x0) to t_bound.
+
+    ``first_step`` <= 0 selects the initial step as scipy does; ``inputs`` is
+    (g0, gs, tg, r0, rs).
+    """
+    n3 = x0.size
+    fs[F_T] = t0
+    fs[F_TOLD] = t0
+    fs[F_TBOUND] = t_bound
+    fs[F_RTOL] = rtol
+    fs[F_ATOL] = atol
+    fs[F_NEWTON_TOL] = max(10.0 * EPS / rtol, min(0.03, rtol**0.5))
+    fs[F_G0], fs[F_GS], fs[F_TG], fs[F_R0], fs[F_RS] = inputs[0], inputs[1], inputs[2], inputs[3], inputs[4]
+    iv[:] = 0
+    f0 = np.empty(n3)
+    _fun(fs, iv, x0, t0, c, g, f0)
+    if first_step > 0.0:
+        h_abs = first_step
+    else:
+        # scipy.integrate._ivp.common.select_initial_step, order 1
+        interval = abs(t_bound - t0)
+        scale = np.empty(n3)
+        for i in range(n3):
+            scale[i] = atol + abs(x0[i]) * rtol
+        d0 = _norm(x0, scale)
+        d1 = _norm(f0, scale)
+        if d0 < 1e-5 or d1 < 1e-5:
+            h0 = 1e-6
+        else:
+            h0 = 0.01 * d0 / d1
+        h0 = min(h0, interval)
+        x1 = x0 + h0 * f0
+        f1 = np.empty(n3)
+        _fun(fs, iv, x1, t0 + h0, c, g, f1)
+        d2 = _norm(f1 - f0, scale) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** 0.5
+        h_abs = min(100.0 * h0, h1, interval)
+    fs[F_H] = h_abs
+    _jac(fs, iv, x0, t0, c, w, jac)
+    D[:, :] = 0.0
+    D[0, :] = x0
+    for i in range(n3):
+        D[1, i] = f0[i] * h_abs
+    iv[I_ORDER] = 1
+    iv[I_NEQ] = 0
+    iv[I_LU] = 0
+    iv[I_STATUS] = RUNNING
+
+
+@njit
+def _dense(D, order, t, h, t_eval, out):
+    """scipy's BdfDenseOutput at one time."""
+    n3 = D.shape[1]
+    out[:] = D[0]
+    p = 1.0
+    for j in range(order):
+        p *= (t_eval - (t - h * j)) / (h * (1 + j))
+        for i in range(n3):
+            out[i] += D[j + 1, i] * p
+
+
+@njit
+def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, samples, max_steps, y):
+    """Take up to ``max_steps`` steps (or until t_bound or a failure), filling
+    ``samples[k]`` by dense output for every ``t_eval[k]`` passed; ``y`` receives
+    the state after the last accepted step."""
+    n3 = D.shape[1]
+    y_predict = np.empty(n3)
+    scale = np.empty(n3)
+    psi = np.empty(n3)
+    x = np.empty(n3)
+    d = np.empty(n3)
+    f = np.empty(n3)
+    dy = np.empty(n3)
+    err = np.empty(n3)
+    taken = 0
+    while iv[I_STATUS] == RUNNING and taken < max_steps:
+        t = fs[F_T]
+        t_bound = fs[F_TBOUND]
+        rtol, atol = fs[F_RTOL], fs[F_ATOL]
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        order = iv[I_ORDER]
+        if fs[F_H] < min_step:
+            h_abs = min_step
+            change_D(D, order, min_step / fs[F_H])
+            iv[I_NEQ] = 0
+        else:
+            h_abs = fs[F_H]
+        current_jac = False  # a Jacobian callable: scipy recomputes it on failure
+        lu_valid = iv[I_LU] == 1
+        accepted = False
+        n_iter = 0
+        t_new = t
+        error_norm = 0.0
+        safety = 0.0
+        while not accepted:
+            if h_abs < min_step:
+                iv[I_STATUS] = TOO_SMALL_STEP
+                return taken
+            h = h_abs
+            t_new = t + h
+            if t_new - t_bound > 0.0:
+                t_new = t_bound
+                change_D(D, order, abs(t_new - t) / h_abs)
+                iv[I_NEQ] = 0
+                lu_valid = False
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(n3):
+                s = 0.0
+                for j in range(order + 1):
+                    s += D[j, i]
+                y_predict[i] = s
+                scale[i] = atol + rtol * abs(s)
+            for i in range(n3):
+                s = 0.0
+                for j in range(1, order + 1):
+                    s += D[j, i] * gamma[j]
+                psi[i] = s / alpha[order]
+            converged = False
+            ch = h / alpha[order]
+            while not converged:
+                if not lu_valid:
+                    iv[I_NLU] += 1
+                    kernels.factor(jac, ch, lu, ipiv)
+                    lu_valid = True
+                # solve_bdf_system: modified Newton iterations
+                for i in range(n3):
+                    x[i] = y_predict[i]
+                    d[i] = 0.0
+                dy_norm_old = -1.0
+                converged = False
+                k = 0
+                for k in range(NEWTON_MAXITER):
+                    _fun(fs, iv, x, t_new, c, g, f)
+                    finite = True
+                    for i in range(n3):
+                        if not math.isfinite(f[i]):
+                            finite = False
+                            break
+                    if not finite:
+                        break
+                    for i in range(n3):
+                        dy[i] = ch * f[i] - psi[i] - d[i]
+                    kernels.solve(jac, lu, ipiv, dy)
+                    dy_norm = _norm(dy, scale)
+                    if dy_norm_old < 0.0:
+                        rate = -1.0
+                    else:
+                        rate = dy_norm / dy_norm_old
+                    tol = fs[F_NEWTON_TOL]
+                    if rate >= 0.0 and (
+                        rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * dy_norm > tol
+                    ):
+                        break
+                    for i in range(n3):
+                        x[i] += dy[i]
+                        d[i] += dy[i]
+                    if dy_norm == 0.0 or (rate >= 0.0 and rate / (1.0 - rate) * dy_norm < tol):
+                        converged = True
+                        break
+                    dy_norm_old = dy_norm
+                n_iter = k + 1
+                if not converged:
+                    if current_jac:
+                        break
+                    _jac(fs, iv, y_predict, t_new, c, w, jac)
+                    lu_valid = False
+                    current_jac = True
+            if not converged:
+                factor = 0.5
+                h_abs *= factor
+                change_D(D, order, factor)
+                iv[I_NEQ] = 0
+                lu_valid = False
+                continue
+            safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+            for i in range(n3):
+                scale[i] = atol + rtol * abs(x[i])
+                err[i] = error_const[order] * d[i]
+            error_norm = _norm(err, scale)
+            if error_norm > 1.0:
+                factor = max(MIN_FACTOR, safety * error_norm ** (-1.0 / (order + 1)))
+                h_abs *= factor
+                change_D(D, order, factor)
+                iv[I_NEQ] = 0
+            else:
+                accepted = True
+        iv[I_NEQ] += 1
+        y[:] = x
+        fs[F_TOLD] = t
+        fs[F_T] = t_new
+        fs[F_H] = h_abs
+        iv[I_LU] = 1 if lu_valid else 0
+        taken += 1
+        iv[I_NSTEPS] += 1
+        for i in range(n3):
+            D[order + 2, i] = d[i] - D[order + 1, i]
+            D[order + 1, i] = d[i]
+        for j in range(order, -1, -1):
+            for i in range(n3):
+                D[j, i] += D[j + 1, i]
+        if iv[I_NEQ] >= order + 1:
+            if order > 1:
+                for i in range(n3):
+                    err[i] = error_const[order - 1] * D[order, i]
+                e_m = _norm(err, scale)
+            else:
+                e_m = np.inf
+            if order < MAX_ORDER:
+                for i in range(n3):
+                    err[i] = error_const[order + 1] * D[order + 2, i]
+                e_p = _norm(err, scale)
+            else:
+                e_p = np.inf
+            f_m = e_m ** (-1.0 / order) if e_m > 0.0 else np.inf
+            f_0 = error_norm ** (-1.0 / (order + 1)) if error_norm > 0.0 else np.inf
+            f_p = e_p ** (-1.0 / (order + 2)) if e_p > 0.0 else np.inf
+            # np.argmax picks the first maximum
+            best, delta = f_m, -1
+            if f_0 > best:
+                best, delta = f_0, 0
+            if f_p > best:
+                best, delta = f_p, 1
+            order += delta
+            iv[I_ORDER] = order
+            factor = min(MAX_FACTOR, safety * best)
+            fs[F_H] *= factor
+            change_D(D, order, factor)
+            iv[I_NEQ] = 0
+            iv[I_LU] = 0
+        if t_new - t_bound >= 0.0:
+            iv[I_STATUS] = FINISHED
+        # dense output for the requested times passed by this step
+        k_e = iv[I_KEVAL]
+        while k_e < t_eval.size and t_eval[k_e] <= t_new:
+            _dense(D, iv[I_ORDER], t_new, fs[F_H], t_eval[k_e], samples[k_e])
+            k_e += 1
+        iv[I_KEVAL] = k_e
+    return taken

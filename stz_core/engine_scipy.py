@@ -1,0 +1,68 @@
+"""The reference engine: scipy's BDF on the numpy model, with the complex-step
+Jacobian factorised by SuperLU (registry option ``engine = scipy``)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import BDF
+from scipy.sparse import csc_matrix
+
+from . import model as mdl
+from .integrators import LinearInputs, OnStep, Solution, SolverError, WorkCounters
+
+
+class ScipyIntegrator:
+    """scipy.integrate.BDF with the model's exact sparse Jacobian."""
+
+    name = "scipy"
+
+    def __init__(self, model: mdl.Model, rtol: float, atol: float) -> None:
+        self.model = model
+        self.rtol = rtol
+        self.atol = atol
+
+    def integrate(
+        self,
+        x0: np.ndarray,
+        t0: float,
+        t1: float,
+        inputs: LinearInputs,
+        first_step: float | None,
+        t_eval: np.ndarray | None = None,
+        on_step: OnStep | None = None,
+    ) -> Solution:
+        """See :class:`stz_core.integrators.Integrator`."""
+        model = self.model
+
+        def fun(t: float, x: np.ndarray) -> np.ndarray:
+            return mdl.rhs(model, x, *inputs(t))
+
+        def jac(t: float, x: np.ndarray) -> csc_matrix:
+            return mdl.jacobian(model, x, *inputs(t))
+
+        fs = None if first_step is None else min(first_step, t1 - t0)
+        solver = BDF(fun, t0, x0, t1, rtol=self.rtol, atol=self.atol, jac=jac, first_step=fs)
+        samples = None if t_eval is None else np.empty((len(t_eval), x0.size))
+        counters = WorkCounters()
+        k = 0
+        while solver.status == "running":
+            with np.errstate(over="ignore", invalid="ignore"):
+                msg = solver.step()
+            if solver.status == "failed":
+                raise SolverError(f"integrator failed at t = {solver.t:.6g} s: {msg}")
+            counters.nsteps += 1
+            if on_step is not None:
+                on_step(solver.t)
+            if samples is not None and t_eval is not None and k < len(t_eval) and t_eval[k] <= solver.t:
+                dense = solver.dense_output()
+                while k < len(t_eval) and t_eval[k] <= solver.t:
+                    samples[k] = dense(t_eval[k])
+                    k += 1
+        counters.nfev, counters.njev, counters.nlu = solver.nfev, solver.njev, solver.nlu
+        x = solver.y.copy()
+        if not np.all(np.isfinite(x)):
+            raise SolverError(f"integrator produced a non-finite state at t = {t1:.6g} s")
+        if samples is not None:
+            samples[k:] = x
+        hint = getattr(solver, "h_abs", None)
+        return Solution(x, float(hint) if hint else None, samples, counters)

@@ -1,0 +1,171 @@
+"""The layer as an ODE system, in pure functions: state layout, right-hand side and
+the exact Jacobian (the numpy reference; :mod:`stz_core.kernels` is its compiled twin).
+
+State vector ``x = [chi_1 .. chi_N, mu, gamma_pl, gamma]``: the compactivity of
+each cell, the uniform stress ratio mu = s / p, the layer-mean plastic strain
+(slip = L gamma_pl) and the imposed strain.  ``y`` is the cell-centre coordinate
+(:attr:`stz_core.grid.Grid.y`).  Inputs are always passed as ``(strain_rate, rho)``.
+
+The reference Jacobian differentiates the rheology and the diffusion operator by
+the complex step, with three colours for the tridiagonal chi-chi block (each row
+meets each colour once) and the arrowhead row and column of the uniform stress
+assembled from per-cell derivatives: four complex evaluations.  The columns of
+gamma_pl and gamma are zero (nothing depends on them), so the Newton systems
+reduce to a tridiagonal block bordered by one row and one column.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.sparse import csc_matrix
+
+from .grid import Grid, diffusion, face_diffusivity, initial_chi
+from .rheology import Constants, local_rates, series_modulus
+
+#: Complex-step size for the reference Jacobian (exact to rounding for analytic functions).
+COMPLEX_STEP = 1e-30
+
+#: Extra entries after the N cells: mu, gamma_pl, gamma.
+N_EXTRA = 3
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything the right-hand side needs, derived once from a parameter set."""
+
+    constants: Constants
+    grid: Grid
+    G_over_p: float  # G_eff / p (eq. sdot divided by p; G_eff includes the machine spring)
+    D0a2: float
+    diffusion_form: str
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> Model:
+        """Build the model from a resolved parameter set."""
+        g_eff = series_modulus(
+            float(p["shear_modulus"]), float(p["machine_stiffness"]), float(p["thickness"])
+        )
+        return cls(
+            constants=Constants.from_params(p),
+            grid=Grid(float(p["thickness"]), int(p["n_cells"])),
+            G_over_p=g_eff / float(p["pressure"]),
+            D0a2=float(p["D0"]) * float(p["grain_size"]) ** 2,
+            diffusion_form=str(p["diffusion_form"]),
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of cells."""
+        return self.grid.n_cells
+
+    @property
+    def size(self) -> int:
+        """Length of the state vector."""
+        return self.grid.n_cells + N_EXTRA
+
+    @property
+    def tau(self) -> float:
+        """Inertial time, s."""
+        return self.constants.tau
+
+
+def initial_state(model: Model, p: Mapping[str, Any]) -> np.ndarray:
+    """x at t = 0: chi from eq. chi_init, mu = s(0)/p, no plastic or imposed strain."""
+    chi0 = initial_chi(model.grid, float(p["chi_init"]), float(p["init_k"]), float(p["init_amplitude"]))
+    return np.concatenate([chi0, [float(p["initial_stress"]) / float(p["pressure"]), 0.0, 0.0]])
+
+
+def rates(model: Model, chi: Any, mu: Any, strain_rate: float, rho: float):
+    """dchi/dt per cell, dmu/dt, the mean plastic rate and the cell plastic rates."""
+    lr = local_rates(chi, mu, rho=rho, strain_rate=strain_rate, c=model.constants, tau=model.tau)
+    dchi = lr.chi_rate
+    if model.diffusion_form != "none" and model.D0a2 > 0.0:
+        D = face_diffusivity(lr.gdot_pl, model.diffusion_form, model.D0a2, model.tau)
+        dchi = dchi + diffusion(chi, D, model.grid.dy)
+    mean_pl = lr.gdot_pl.mean()
+    dmu = model.G_over_p * (strain_rate - mean_pl)  # eq. sdot (G_eff: machine spring), divided by p
+    return dchi, dmu, mean_pl, lr.gdot_pl
+
+
+def rhs(model: Model, x: np.ndarray, strain_rate: float, rho: float) -> np.ndarray:
+    """dx/dt for inputs held at (strain_rate, rho).
+
+    Newton trial states may leave the physical domain (chi <= 0); the resulting
+    overflow is expected there and rejected by the integrator.
+    """
+    n = model.n
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        dchi, dmu, mean_pl, _ = rates(model, x[:n], x[n], strain_rate, rho)
+    out = np.empty(n + N_EXTRA)
+    out[:n] = dchi
+    out[n] = dmu
+    out[n + 1] = mean_pl
+    out[n + 2] = strain_rate
+    return out
+
+
+def _colouring(n: int) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+    rows, cols, masks = [], [], []
+    idx = np.arange(n)
+    for c in range(3):
+        r_c, c_c = [], []
+        for i in range(n):
+            for j in (i - 1, i, i + 1):
+                if 0 <= j < n and j % 3 == c:
+                    r_c.append(i)
+                    c_c.append(j)
+        rows.append(np.array(r_c, dtype=int))
+        cols.append(np.array(c_c, dtype=int))
+        masks.append(idx % 3 == c)
+    return rows, cols, masks
+
+
+def jacobian(model: Model, x: np.ndarray, strain_rate: float, rho: float) -> csc_matrix:
+    """Exact sparse Jacobian of :func:`rhs` by the complex step (see module doc)."""
+    n = model.n
+    h = COMPLEX_STEP
+    c_rows, c_cols, c_masks = _colouring(n)
+    chi = x[:n].astype(complex)
+    mu = x[n]
+    rows, cols, vals = [], [], []
+    dg_dchi = np.zeros(n)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for c in range(3):
+            pert = chi.copy()
+            pert[c_masks[c]] += 1j * h
+            dchi_c, _, _, g_c = rates(model, pert, mu, strain_rate, rho)
+            d = np.imag(dchi_c) / h
+            rows.append(c_rows[c])
+            cols.append(c_cols[c])
+            vals.append(d[c_rows[c]])
+            dg_dchi[c_masks[c]] = np.imag(g_c[c_masks[c]]) / h
+        dchi_m, dmu_m, mean_m, _ = rates(model, x[:n], mu + 1j * h, strain_rate, rho)
+    idx = np.arange(n)
+    rows += [idx, np.full(n, n), np.full(n, n + 1), np.array([n, n + 1])]
+    cols += [np.full(n, n), idx, idx, np.array([n, n])]
+    vals += [
+        np.imag(dchi_m) / h,
+        -model.G_over_p * dg_dchi / n,
+        dg_dchi / n,
+        np.array([np.imag(dmu_m) / h, np.imag(mean_m) / h]),
+    ]
+    return csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(n + N_EXTRA, n + N_EXTRA),
+    )
+
+
+def plastic_rates(model: Model, xs: np.ndarray, strain_rate: Any, rho: Any) -> np.ndarray:
+    """Cell plastic rates for many states at once: ``xs`` is (K, N + 3), the
+    inputs scalars or (K,) arrays; returns (K, N) (eq. gammadot)."""
+    n = model.n
+    xs = np.atleast_2d(xs)
+    k = xs.shape[0]
+    g = np.broadcast_to(np.asarray(strain_rate, dtype=float), (k,))[:, None]
+    r = np.broadcast_to(np.asarray(rho, dtype=float), (k,))[:, None]
+    lr = local_rates(xs[:, :n], xs[:, n : n + 1], rho=r, strain_rate=g, c=model.constants, tau=model.tau)
+    return np.asarray(lr.gdot_pl, dtype=float)

@@ -1,0 +1,96 @@
+"""numba's compile cache for the compiled engine, kept in one per-user place.
+
+numba caches next to the source file by default.  That fails for the FMU, whose
+vendored copy of the core is extracted to a fresh temporary directory by every
+host (and deleted afterwards), and for read-only installs it falls back to a
+path-keyed user directory.  Here the cache of the compiled modules lives in
+``<user cache>/stz-gouge/numba/<digest>``, where the digest is taken over the
+contents of every compiled module: every copy of the same code (editable,
+installed, vendored into an FMU under another package name) shares one cache,
+and any change of the code gets a fresh one.  ``NUMBA_CACHE_DIR``, if set, is used
+as the base instead of the user cache directory.
+
+Importing this module imports numba; :mod:`stz_core.engines` catches its absence.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import sys
+from pathlib import Path
+
+import numba
+from numba.core import caching
+
+#: The modules whose functions are compiled, relative to this package.
+COMPILED_MODULES = ("kernels.py", "bdf.py", "numba_cache.py")
+
+_HERE = Path(__file__).resolve().parent
+
+
+def user_cache_dir() -> Path:
+    """Base directory of the cache (``NUMBA_CACHE_DIR`` or the per-user cache)."""
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return Path(env) / "stz-gouge"
+    if sys.platform == "win32":
+        root = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
+    elif sys.platform == "darwin":
+        root = Path.home() / "Library" / "Caches"
+    else:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return root / "stz-gouge" / "numba"
+
+
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """Digest of the compiled modules' contents (and of the numba version)."""
+    h = hashlib.sha256(numba.__version__.encode())
+    for name in COMPILED_MODULES:
+        h.update((_HERE / name).read_bytes())
+    return h.hexdigest()[:20]
+
+
+def cache_path() -> Path:
+    """Where the compiled functions of this copy of the code are cached."""
+    return user_cache_dir() / source_digest()
+
+
+class ContentCacheLocator(caching._CacheLocator):
+    """numba cache locator for this package's compiled modules: a per-user
+    directory keyed by the contents of the code, not by its path."""
+
+    def __init__(self, py_func, py_file: str) -> None:
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._path = str(cache_path())
+
+    def get_cache_path(self) -> str:
+        return self._path
+
+    def get_source_stamp(self) -> str:
+        return source_digest()
+
+    def get_disambiguator(self) -> str:
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        p = Path(py_file)
+        if p.name not in COMPILED_MODULES or p.resolve().parent != _HERE:
+            return None
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None  # numba's own locators take over (next to the source, or none)
+        return self
+
+
+if ContentCacheLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
+
+#: ``numba.njit`` with the cache on (every compiled function of the package uses it).
+njit = functools.partial(numba.njit, cache=True, nogil=True, error_model="numpy")
