@@ -142,9 +142,11 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
 
 @njit
 def point_rates(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
-    """(gdot_pl, local dchi/dt) of one cell, without derivatives (the RHS path)."""
+    """(gdot_pl, local dchi/dt) of one cell, without derivatives (the RHS path):
+    the formulas of :func:`point` with the divisions by constants folded."""
     eps0, tau, R0 = c[C_EPS0], c[C_TAU], c[C_R0]
-    T = math.tanh(eps0 * mu / (c[C_EPSZ] * chi))
+    inv_chi = 1.0 / chi
+    T = math.tanh((eps0 / c[C_EPSZ]) * mu * inv_chi)
     if chi < c[C_CHIHAT]:
         mu0 = c[C_A] - c[C_B] * chi
     else:
@@ -154,17 +156,19 @@ def point_rates(chi: float, mu: float, strain_rate: float, rho: float, c: np.nda
     r = max(rho, c[C_RHOFLOOR]) / (2.0 * R0)
     disc = (1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)
     m = 2.0 * T / (1.0 + kT + r + math.sqrt(disc))
-    E = math.exp(-1.0 / chi)
+    E = math.exp(-inv_chi)
     Tm = T - m
-    g = 4.0 * eps0 * R0 * E * Tm / tau
+    g = (4.0 * eps0 * R0 / tau) * E * Tm
     Gam = 2.0 * R0 * k * Tm
-    xi = c[C_XI0] * math.tanh((c[C_TAUFR] * g) ** 2)
-    ch = c[C_CHIHAT]
-    src = (2.0 * eps0 * mu0 * E / c[C_EPS1]) * (Gam * (1.0 - chi / ch) - xi * chi / ch)
+    inv_ch = 1.0 / c[C_CHIHAT]
+    bracket = Gam * (1.0 - chi * inv_ch)
+    if c[C_XI0] > 0.0:
+        bracket -= c[C_XI0] * math.tanh((c[C_TAUFR] * g) ** 2) * chi * inv_ch
+    src = (2.0 * eps0 / (c[C_EPS1] * tau)) * mu0 * E * bracket
     if rho > 0.0:
         q = tau * g if c[C_QLOCAL] > 0.0 else tau * strain_rate
-        src += (c[C_A0] * rho / c[C_EPS1]) * (1.0 - math.exp(-(q * q) / rho) * chi / c[C_CHITILDE])
-    return g, src / tau
+        src += (c[C_A0] * rho / (c[C_EPS1] * tau)) * (1.0 - math.exp(-(q * q) / rho) * chi / c[C_CHITILDE])
+    return g, src
 
 
 @njit

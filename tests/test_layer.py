@@ -1,5 +1,6 @@
 """The 1-D layer: Jacobian, elastic limit, uniformity, conservation, stepping,
-state restore, grid convergence and the yield-kink regularisation."""
+state restore, grid convergence and the yield-kink regularisation; the stepping
+tests run with both engines."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from stz_core.run import run
 from stz_core.scenarios import get
 
 SMALL = {"n_cells": 40}
+ENGINES = pytest.mark.parametrize("engine", ["compiled", "scipy"])
 
 
 def _layer(**over) -> GougeLayer:
@@ -61,11 +63,12 @@ def test_diffusion_conserves_total_compactivity():
     assert np.all(diffusion(np.full(50, 0.3), D, grid.dy) == 0.0)
 
 
-def test_elastic_slope_below_yield():
+@ENGINES
+def test_elastic_slope_below_yield(engine):
     # unvibrated, below yield: no plastic flow, so d mu / d strain = G / p (eq. sdot)
     # rho_floor = 0: the exact kink, so no creep at all below yield
     p = resolve(overrides={**SMALL, "rho": 0.0, "strain_rate": 10.0, "strain_end": 0.05,
-                           "output_interval": 0.005, "rho_floor": 0.0})
+                           "output_interval": 0.005, "rho_floor": 0.0, "engine": engine})
     r = run(p)
     slope = float(p["shear_modulus"]) / float(p["pressure"])
     e = r["strain"]
@@ -75,11 +78,12 @@ def test_elastic_slope_below_yield():
     assert np.all(r["slip"][below] == 0.0)
 
 
-def test_yield_floor_creep_below_yield_is_as_predicted():
+@ENGINES
+def test_yield_floor_creep_below_yield_is_as_predicted(engine):
     # With rho_floor = r0, T - m = (r0/2R0) T / (1 - kT) to first order below
     # yield, so the elastic slope is reduced by at most the mean creep rate.
     p = resolve(overrides={**SMALL, "rho": 0.0, "strain_rate": 10.0, "strain_end": 0.05,
-                           "output_interval": 0.005})
+                           "output_interval": 0.005, "engine": engine})
     r = run(p)
     slope = float(p["shear_modulus"]) / float(p["pressure"])
     below = r["mu"] < 0.9 * 0.29
@@ -91,17 +95,19 @@ def test_yield_floor_creep_below_yield_is_as_predicted():
     assert np.all(rel < bound)
 
 
-def test_uniform_initial_compactivity_stays_uniform():
+@ENGINES
+def test_uniform_initial_compactivity_stays_uniform(engine):
     p = resolve(overrides={**SMALL, "init_amplitude": 0.0, "chi_init": 0.25, "strain_end": 2.0,
-                           "rho": 5e-4, "B": 0.37})
+                           "rho": 5e-4, "B": 0.37, "engine": engine})
     r = run(p)
     spread = r.chi.max(axis=1) - r.chi.min(axis=1)
     assert np.max(spread) < 1e-10
     assert r.chi[-1, 0] != pytest.approx(0.25, abs=1e-3)  # it did evolve
 
 
-def test_state_copy_and_restore_reproduce_exactly():
-    layer = _layer(B=0.37)
+@ENGINES
+def test_state_copy_and_restore_reproduce_exactly(engine):
+    layer = _layer(B=0.37, engine=engine)
     for _ in range(5):
         layer.advance(1e-4, 100.0, 0.0)
     saved = layer.get_state()
@@ -112,16 +118,17 @@ def test_state_copy_and_restore_reproduce_exactly():
         assert a.shear_stress == b.shear_stress
         assert np.array_equal(a.chi, b.chi)
     # through the JSON form too, into a fresh layer
-    fresh = _layer(B=0.37)
+    fresh = _layer(B=0.37, engine=engine)
     fresh.set_state(LayerState.from_dict(saved.to_dict()))
     third = [fresh.advance(2e-4, 100.0, 5e-4) for _ in range(4)]
     assert third[-1].shear_stress == first[-1].shear_stress
     assert np.array_equal(third[-1].chi, first[-1].chi)
 
 
-def test_many_small_advances_agree_with_one_long_solve():
+@ENGINES
+def test_many_small_advances_agree_with_one_long_solve(engine):
     p = resolve(overrides={**SMALL, "B": 0.37, "rho": 0.0, "strain_rate": 100.0,
-                           "strain_end": 1.5, "output_interval": 0.05})
+                           "strain_end": 1.5, "output_interval": 0.05, "engine": engine})
     once = run(p)
     layer = GougeLayer(p)
     dt = 0.05 / 100.0
@@ -134,8 +141,9 @@ def test_many_small_advances_agree_with_one_long_solve():
     assert np.max(np.abs(stress - once["shear_stress"])) / scale < 1e-4
 
 
-def test_tiny_steps_work_and_change_little():
-    layer = _layer()
+@ENGINES
+def test_tiny_steps_work_and_change_little(engine):
+    layer = _layer(engine=engine)
     layer.advance(1e-3, 10.0, 0.0)
     before = layer.outputs()
     out = layer.advance(1e-15, 10.0, 0.0)
@@ -196,10 +204,11 @@ def test_yield_kink_regularisation_is_negligible():
         assert peak < 2e-5
 
 
-def test_work_counters_stay_bounded():
+@ENGINES
+def test_work_counters_stay_bounded(engine):
     # a slowdown of the integrator (for example a lost Jacobian) fails here
     sc = get("r100-frictional-unvibrated")
-    p = sc.params(None, {"B": 0.37})
+    p = sc.params(None, {"B": 0.37, "engine": engine})
     r = run(p, sc.loading(p))
     assert r.counters.nfev < 20_000
     assert r.counters.njev < 2_000
