@@ -1,6 +1,6 @@
-"""Wall time of the twelve Fig. 3 runs, and the engine against a straightforward
-implementation (scipy BDF with a finite-difference Jacobian on the known
-sparsity pattern, same grid, same tolerances) on one case.
+"""Wall time of the twelve Fig. 3 runs with both engines, and the engines against a
+straightforward implementation (scipy BDF with a finite-difference Jacobian on the
+known sparsity pattern, same grid, same tolerances) on two cases.
 
 Usage: python benchmarks/bench_core.py [--preset P] [--repeats K] [--baseline-case NAME ...]
 Prints a Markdown block for docs/benchmarks.md.
@@ -42,7 +42,7 @@ def straightforward(params: dict, loading) -> tuple[np.ndarray, np.ndarray, int,
         return layer.rhs(y, g, r)
 
     t0 = time.perf_counter()
-    sol = solve_ivp(fun, (0.0, t_out[-1]), layer.get_state().y, method="BDF", t_eval=t_out,
+    sol = solve_ivp(fun, (0.0, t_out[-1]), layer.get_state().x, method="BDF", t_eval=t_out,
                     jac_sparsity=pattern.tocsc(), rtol=layer.rtol, atol=layer.atol)
     wall = time.perf_counter() - t0
     if not sol.success:
@@ -64,50 +64,63 @@ def main() -> None:
     over = parse_assignments(args.sets)
     if not args.baseline_case:
         args.baseline_case = ["r10-frictionless-unvibrated", "r100-frictional-unvibrated"]
-    totals = []
-    per_case: dict[str, list[float]] = {n: [] for n in FIG3}
+    engines = ("compiled", "scipy")
+    run(SCENARIOS[FIG3[0]].params(args.preset, {**over, "strain_end": 0.05}))  # load the compiled code
+    totals: dict[str, list[float]] = {e: [] for e in engines}
+    per_case: dict[tuple[str, str], list[float]] = {(n, e): [] for n in FIG3 for e in engines}
     for _ in range(args.repeats):
-        total = 0.0
-        for name in FIG3:
-            sc = SCENARIOS[name]
-            p = sc.params(args.preset, over)
-            t0 = time.perf_counter()
-            r = run(p, sc.loading(p))
-            dt = time.perf_counter() - t0
-            per_case[name].append(dt)
-            total += dt
-        totals.append(total)
-    n_cells = SCENARIOS[FIG3[0]].params(args.preset, over)["n_cells"]
-    print(f"### Twelve Fig. 3 runs (preset {args.preset or 'table1'}, n_cells {n_cells}, strain 7)\n")
-    print("| scenario | median wall time (s) |\n|---|---|")
+        for engine in engines:
+            total = 0.0
+            for name in FIG3:
+                sc = SCENARIOS[name]
+                p = sc.params(args.preset, {**over, "engine": engine})
+                t0 = time.perf_counter()
+                run(p, sc.loading(p))
+                dt = time.perf_counter() - t0
+                per_case[name, engine].append(dt)
+                total += dt
+            totals[engine].append(total)
+    p0 = SCENARIOS[FIG3[0]].params(args.preset, over)
+    print(f"### Twelve Fig. 3 runs (preset {args.preset or 'table1'}, n_cells {p0['n_cells']}, strain 7, "
+          f"rtol {p0['rtol']:g})\n")
+    print("| scenario | compiled (s) | scipy (s) | ratio |\n|---|---|---|---|")
     for name in FIG3:
-        print(f"| {name} | {statistics.median(per_case[name]):.3f} |")
-    print(f"| **total** | **{statistics.median(totals):.2f}** (median of {args.repeats}) |\n")
+        c, s_ = (statistics.median(per_case[name, e]) for e in engines)
+        print(f"| {name} | {c:.3f} | {s_:.3f} | {s_ / c:.1f}x |")
+    c, s_ = (statistics.median(totals[e]) for e in engines)
+    print(f"| **total** | **{c:.2f}** | **{s_:.2f}** | **{s_ / c:.1f}x** |\n")
+    print(f"(medians of {args.repeats})\n")
 
-    print("### Engine against the straightforward implementation\n")
+    print("### Engines against the straightforward implementation\n")
     print("The straightforward implementation integrates the printed equations (exact yield kink,")
     print("rho_floor = 0) with scipy's BDF and a finite-difference Jacobian on the sparsity pattern;")
-    print("the second row per case gives it the engine's smoothed kink too, isolating the Jacobian.\n")
-    print("| case | engine (s) | straightforward, exact kink (s) | ratio | same kink handling (s) | ratio "
-          "| max stress difference / p |")
-    print("|---|---|---|---|---|---|---|")
+    print("'same kink' gives it the engine's smoothed kink too, isolating the Jacobian. Ratios are")
+    print("straightforward / compiled engine.\n")
+    print("| case | compiled (s) | scipy engine (s) | straightforward, exact kink (s) | ratio "
+          "| same kink (s) | ratio | max stress difference / p |")
+    print("|---|---|---|---|---|---|---|---|")
     for case in args.baseline_case:
         sc = SCENARIOS[case]
         p = sc.params(args.preset, over)
+        p_scipy = sc.params(args.preset, {**over, "engine": "scipy"})
         p_exact = sc.params(args.preset, {**over, "rho_floor": 0.0})
         loading = sc.loading(p)
-        fast, slow, same = [], [], []
+        fast, eng, slow, same = [], [], [], []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
             r = run(p, loading)
             fast.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            run(p_scipy, loading)
+            eng.append(time.perf_counter() - t0)
             _, mu_exact, _, wall = straightforward(p_exact, loading)
             slow.append(wall)
             _, _, _, wall_same = straightforward(p, loading)
             same.append(wall_same)
         err = np.max(np.abs(r["shear_stress"] - mu_exact)) / float(p["pressure"])
-        f, s_, m = (statistics.median(x) for x in (fast, slow, same))
-        print(f"| {case} | {f:.3f} | {s_:.3f} | {s_ / f:.1f}x | {m:.3f} | {m / f:.1f}x | {err:.1e} |")
+        f, e, s_, m = (statistics.median(x) for x in (fast, eng, slow, same))
+        print(f"| {case} | {f:.3f} | {e:.3f} | {s_:.3f} | {s_ / f:.1f}x | {m:.3f} | {m / f:.1f}x "
+              f"| {err:.1e} |")
 
 
 if __name__ == "__main__":

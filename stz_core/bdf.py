@@ -63,33 +63,41 @@ def _norm(v: np.ndarray, scale: np.ndarray) -> float:
 
 
 @njit
-def _compute_R(order: int, factor: float) -> np.ndarray:
-    M = np.zeros((order + 1, order + 1))
-    M[0, :] = 1.0
+def _compute_R(order: int, factor: float, R: np.ndarray) -> None:
+    """scipy's compute_R into R[:order+1, :order+1]: cumulative products down the columns."""
+    for j in range(order + 1):
+        R[0, j] = 1.0
     for i in range(1, order + 1):
+        R[i, 0] = 0.0
         for j in range(1, order + 1):
-            M[i, j] = (i - 1 - factor * j) / i
-    for i in range(1, order + 1):
-        for j in range(order + 1):
-            M[i, j] *= M[i - 1, j]
-    return M
+            R[i, j] = R[i - 1, j] * (i - 1 - factor * j) / i
 
 
 @njit
-def change_D(D: np.ndarray, order: int, factor: float) -> None:
-    """Rescale the differences to a new step size (h_new = factor h)."""
-    R = _compute_R(order, factor)
-    U = _compute_R(order, 1.0)
-    RU = R @ U
-    n = D.shape[1]
-    tmp = np.zeros((order + 1, n))
+def change_D(D: np.ndarray, order: int, factor: float, work: np.ndarray) -> None:
+    """Rescale the differences to a new step size (h_new = factor h); ``work`` is
+    (order + 1 + 3 * 6, n) scratch."""
+    R = work[-6:, :6]
+    U = work[-12:-6, :6]
+    RU = work[-18:-12, :6]
+    _compute_R(order, factor, R)
+    _compute_R(order, 1.0, U)
     for i in range(order + 1):
-        for k in range(order + 1):
-            w = RU[k, i]
-            if w != 0.0:
-                for j in range(n):
-                    tmp[i, j] += w * D[k, j]
-    D[: order + 1, :] = tmp
+        for j in range(order + 1):
+            s = 0.0
+            for k in range(order + 1):
+                s += R[i, k] * U[k, j]
+            RU[i, j] = s
+    n = D.shape[1]
+    for i in range(order + 1):
+        for j in range(n):
+            s = 0.0
+            for k in range(order + 1):
+                s += RU[k, i] * D[k, j]
+            work[i, j] = s
+    for i in range(order + 1):
+        for j in range(n):
+            D[i, j] = work[i, j]
 
 
 @njit
@@ -186,6 +194,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
     f = np.empty(n3)
     dy = np.empty(n3)
     err = np.empty(n3)
+    work = np.empty((MAX_ORDER + 1 + 18, max(n3, 6)))
     taken = 0
     while iv[I_STATUS] == RUNNING and taken < max_steps:
         t = fs[F_T]
@@ -195,7 +204,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
         order = iv[I_ORDER]
         if fs[F_H] < min_step:
             h_abs = min_step
-            change_D(D, order, min_step / fs[F_H])
+            change_D(D, order, min_step / fs[F_H], work)
             iv[I_NEQ] = 0
         else:
             h_abs = fs[F_H]
@@ -214,7 +223,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
             t_new = t + h
             if t_new - t_bound > 0.0:
                 t_new = t_bound
-                change_D(D, order, abs(t_new - t) / h_abs)
+                change_D(D, order, abs(t_new - t) / h_abs, work)
                 iv[I_NEQ] = 0
                 lu_valid = False
             h = t_new - t
@@ -283,7 +292,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
             if not converged:
                 factor = 0.5
                 h_abs *= factor
-                change_D(D, order, factor)
+                change_D(D, order, factor, work)
                 iv[I_NEQ] = 0
                 lu_valid = False
                 continue
@@ -295,7 +304,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
             if error_norm > 1.0:
                 factor = max(MIN_FACTOR, safety * error_norm ** (-1.0 / (order + 1)))
                 h_abs *= factor
-                change_D(D, order, factor)
+                change_D(D, order, factor, work)
                 iv[I_NEQ] = 0
             else:
                 accepted = True
@@ -339,7 +348,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
             iv[I_ORDER] = order
             factor = min(MAX_FACTOR, safety * best)
             fs[F_H] *= factor
-            change_D(D, order, factor)
+            change_D(D, order, factor, work)
             iv[I_NEQ] = 0
             iv[I_LU] = 0
         if t_new - t_bound >= 0.0:

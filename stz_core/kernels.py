@@ -141,34 +141,47 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
 
 
 @njit
-def point_rates(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
-    """(gdot_pl, local dchi/dt) of one cell, without derivatives (the RHS path):
-    the formulas of :func:`point` with the divisions by constants folded."""
-    eps0, tau, R0 = c[C_EPS0], c[C_TAU], c[C_R0]
+def derived(c: np.ndarray, strain_rate: float, rho: float):
+    """The per-call constants of :func:`cell` (divisions by constants done once)."""
+    tau, R0 = c[C_TAU], c[C_R0]
+    vib = rho > 0.0
+    return (
+        c[C_EPS0] / c[C_EPSZ], c[C_A], c[C_B], c[C_CHIHAT], c[C_A] - c[C_B] * c[C_CHIHAT],
+        max(rho, c[C_RHOFLOOR]) / (2.0 * R0), 4.0 * c[C_EPS0] * R0 / tau, 2.0 * R0, 1.0 / c[C_CHIHAT],
+        c[C_XI0], c[C_TAUFR], 2.0 * c[C_EPS0] / (c[C_EPS1] * tau),
+        c[C_A0] * rho / (c[C_EPS1] * tau) if vib else 0.0, c[C_QLOCAL] > 0.0, tau * strain_rate, tau,
+        1.0 / rho if vib else 0.0, 1.0 / c[C_CHITILDE],
+    )
+
+
+@njit(inline="always")
+def cell(chi: float, mu: float, d):
+    """(gdot_pl, local dchi/dt) of one cell without derivatives (the RHS path): the
+    formulas of :func:`point` with the constants of :func:`derived`."""
     inv_chi = 1.0 / chi
-    T = math.tanh((eps0 / c[C_EPSZ]) * mu * inv_chi)
-    if chi < c[C_CHIHAT]:
-        mu0 = c[C_A] - c[C_B] * chi
-    else:
-        mu0 = c[C_A] - c[C_B] * c[C_CHIHAT]
+    T = math.tanh(d[0] * mu * inv_chi)  # T (after simplified_meq)
+    mu0 = d[1] - d[2] * chi if chi < d[3] else d[4]  # s0
     k = mu / mu0
     kT = k * T
-    r = max(rho, c[C_RHOFLOOR]) / (2.0 * R0)
-    disc = (1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)
-    m = 2.0 * T / (1.0 + kT + r + math.sqrt(disc))
+    r = d[5]
+    m = 2.0 * T / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
     E = math.exp(-inv_chi)
     Tm = T - m
-    g = (4.0 * eps0 * R0 / tau) * E * Tm
-    Gam = 2.0 * R0 * k * Tm
-    inv_ch = 1.0 / c[C_CHIHAT]
-    bracket = Gam * (1.0 - chi * inv_ch)
-    if c[C_XI0] > 0.0:
-        bracket -= c[C_XI0] * math.tanh((c[C_TAUFR] * g) ** 2) * chi * inv_ch
-    src = (2.0 * eps0 / (c[C_EPS1] * tau)) * mu0 * E * bracket
-    if rho > 0.0:
-        q = tau * g if c[C_QLOCAL] > 0.0 else tau * strain_rate
-        src += (c[C_A0] * rho / (c[C_EPS1] * tau)) * (1.0 - math.exp(-(q * q) / rho) * chi / c[C_CHITILDE])
+    g = d[6] * E * Tm  # gammadot
+    bracket = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
+    if d[9] > 0.0:
+        bracket -= d[9] * math.tanh((d[10] * g) ** 2) * chi * d[8]  # xi chi / chi_hat
+    src = d[11] * mu0 * E * bracket  # chidot, shear part, per second
+    if d[12] > 0.0:
+        q = d[15] * g if d[13] else d[14]
+        src += d[12] * (1.0 - math.exp(-(q * q) * d[16]) * chi * d[17])  # vibration part
     return g, src
+
+
+@njit
+def point_rates(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
+    """(gdot_pl, local dchi/dt) of one cell, without derivatives."""
+    return cell(chi, mu, derived(c, strain_rate, rho))
 
 
 @njit
@@ -190,8 +203,9 @@ def rhs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, g: np.ndar
     n = g.size
     mu = x[n]
     total = 0.0
+    d = derived(c, strain_rate, rho)
     for i in range(n):
-        gi, si = point_rates(x[i], mu, strain_rate, rho, c)
+        gi, si = cell(x[i], mu, d)
         g[i] = gi
         out[i] = si
         total += gi
@@ -419,7 +433,8 @@ def outputs(xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray, c: np.ndar
     n = y.size
     for k in range(xs.shape[0]):
         mu = xs[k, n]
+        d = derived(c, strain_rate[k], rho[k])
         for i in range(n):
-            gpl[k, i], _ = point_rates(xs[k, i], mu, strain_rate[k], rho[k], c)
+            gpl[k, i], _ = cell(xs[k, i], mu, d)
         loc[k] = localization_fraction(y, gpl[k], window, thickness)
         bw[k] = band_width(y, gpl[k])

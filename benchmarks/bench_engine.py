@@ -1,0 +1,153 @@
+"""The compiled engine against the scipy engine: a stick-slip run at the converged
+tolerance, the tolerance scan that finds it, and the twelve Fig. 3 runs at a tight
+tolerance (every series compared).
+
+Usage:
+  python benchmarks/bench_engine.py stick-slip [--repeats K] [--rtol R]
+  python benchmarks/bench_engine.py scan [--pair RTOL,ATOL ...]
+  python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A]
+Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
+r10-frictional-unvibrated, preset calibrated, 200 cells, init_amplitude 0.1,
+strain 7 (about 25 stress drops).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from stz_core.run import run
+from stz_core.scenarios import SCENARIOS, get
+
+STICK_SLIP = ("r10-frictional-unvibrated", "calibrated", {"init_amplitude": 0.1, "strain_end": 7.0})
+FIG3 = [n for n in SCENARIOS if n.startswith("r")]
+
+
+def _stick_slip(over: dict):
+    name, preset, base = STICK_SLIP
+    sc = get(name)
+    p = sc.params(preset, {**base, **over})
+    t0 = time.perf_counter()
+    r = run(p, sc.loading(p))
+    return r, time.perf_counter() - t0
+
+
+def stick_slip(repeats: int, rtol: float | None) -> None:
+    """Interleaved repeats of the stick-slip run with both engines."""
+    over = {} if rtol is None else {"rtol": rtol}
+    _stick_slip({**over, "engine": "compiled", "strain_end": 0.05})  # load the compiled code
+    walls: dict[str, list[float]] = {"compiled": [], "scipy": []}
+    res = {}
+    for _ in range(repeats):
+        for engine in walls:
+            r, w = _stick_slip({**over, "engine": engine})
+            walls[engine].append(w)
+            res[engine] = r
+    a, b = res["compiled"], res["scipy"]
+    rt = a.params["rtol"]
+    print(f"### Stick-slip run (rtol {rt:g}, atol {a.params['atol']:g}), medians of {repeats}\n")
+    print("| engine | wall time (s) | steps | RHS evaluations | Jacobians | LU | stress drops "
+          "| mean event size / p |")
+    print("|---|---|---|---|---|---|---|---|")
+    for engine, r in res.items():
+        d = r.diagnostics
+        c = r.counters
+        print(f"| {engine} | {statistics.median(walls[engine]):.3f} | {c.nsteps} | {c.nfev} | {c.njev} "
+              f"| {c.nlu} | {d.n_drops} | {d.mean_event_size / float(r.params['pressure']):.5f} |")
+    ratio = statistics.median(walls["scipy"]) / statistics.median(walls["compiled"])
+    diff = np.max(np.abs(a["shear_stress"] - b["shear_stress"])) / float(a.params["pressure"])
+    print(f"\nscipy / compiled: **{ratio:.1f}x**; max stress difference between the engines {diff:.1e} p\n")
+
+
+SCAN = ((1e-6, 1e-9), (1e-7, 1e-9), (3e-8, 1e-9), (1e-8, 1e-9), (1e-8, 1e-11), (3e-9, 1e-9),
+        (1e-9, 1e-9), (1e-9, 1e-12), (1e-10, 1e-12))
+
+
+def scan(pairs: list[tuple[float, float]]) -> None:
+    """Stress-drop counts and sizes against the tolerance (compiled engine; the
+    reference is rtol 1e-11, atol 1e-13)."""
+    ref, _ = _stick_slip({"rtol": 1e-11, "atol": 1e-13})
+    pr = float(ref.params["pressure"])
+    rs = np.array(ref.diagnostics.event_sizes) / pr
+    print("### Tolerance scan: stick-slip run, compiled engine\n")
+    print(f"Reference rtol 1e-11, atol 1e-13: {ref.diagnostics.n_drops} drops, mean event size "
+          f"{rs.mean():.5f} p.\n")
+    print("| rtol | atol | steps | stress drops | max event-size error / p | max relative "
+          "| max stress error / p |")
+    print("|---|---|---|---|---|---|---|")
+    for rtol, atol in pairs:
+        r, _ = _stick_slip({"rtol": rtol, "atol": atol})
+        s = np.array(r.diagnostics.event_sizes) / pr
+        if s.size == rs.size:
+            err, rel = f"{np.max(np.abs(s - rs)):.1e}", f"{np.max(np.abs(s - rs) / rs):.1e}"
+        else:
+            err = rel = "count differs"
+        dmu = np.max(np.abs(r["mu"] - ref["mu"]))
+        print(f"| {rtol:g} | {atol:g} | {r.counters.nsteps} | {r.diagnostics.n_drops} | {err} | {rel} "
+              f"| {dmu:.1e} |")
+    print()
+
+
+def fig3(preset: str | None, rtol: float, atol: float) -> None:
+    """The twelve Fig. 3 runs with both engines at a tight tolerance: every series."""
+    print(f"### Twelve Fig. 3 runs, both engines (preset {preset or 'table1'}, rtol {rtol:g}, "
+          f"atol {atol:g})\n")
+    print("| scenario | compiled (s) | scipy (s) | ratio | max stress diff / p | max chi diff "
+          "| max rel. diff, other series | drops (c/s) |")
+    print("|---|---|---|---|---|---|---|---|")
+    worst = 0.0
+    tc = ts = 0.0
+    for name in FIG3:
+        sc = SCENARIOS[name]
+        out, wall = {}, {}
+        for engine in ("compiled", "scipy"):
+            p = sc.params(preset, {"engine": engine, "rtol": rtol, "atol": atol})
+            t0 = time.perf_counter()
+            out[engine] = run(p, sc.loading(p))
+            wall[engine] = time.perf_counter() - t0
+        a, b = out["compiled"], out["scipy"]
+        pr = float(a.params["pressure"])
+        ds = np.max(np.abs(a["shear_stress"] - b["shear_stress"])) / pr
+        dchi = np.max(np.abs(a.chi - b.chi))
+        rel = 0.0
+        for key in ("slip", "localization_fraction", "band_width", "chi_max", "chi_mean",
+                    "mean_plastic_strain_rate"):
+            scale = np.max(np.abs(b[key])) or 1.0
+            rel = max(rel, float(np.max(np.abs(a[key] - b[key])) / scale))
+        worst = max(worst, ds)
+        tc += wall["compiled"]
+        ts += wall["scipy"]
+        wc, ws = wall["compiled"], wall["scipy"]
+        drops = f"{a.diagnostics.n_drops}/{b.diagnostics.n_drops}"
+        print(f"| {name} | {wc:.3f} | {ws:.3f} | {ws / wc:.1f}x | {ds:.1e} | {dchi:.1e} | {rel:.1e} "
+              f"| {drops} |")
+    print(f"| **total** | **{tc:.2f}** | **{ts:.2f}** | **{ts / tc:.1f}x** | {worst:.1e} | | | |\n")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="what", required=True)
+    a = sub.add_parser("stick-slip")
+    a.add_argument("--repeats", type=int, default=3)
+    a.add_argument("--rtol", type=float, default=None)
+    b = sub.add_parser("scan")
+    b.add_argument("--pair", action="append", default=None, help="rtol,atol (repeatable)")
+    c = sub.add_parser("fig3")
+    c.add_argument("--preset", default=None)
+    c.add_argument("--rtol", type=float, default=1e-10)
+    c.add_argument("--atol", type=float, default=1e-12)
+    args = ap.parse_args()
+    if args.what == "stick-slip":
+        stick_slip(args.repeats, args.rtol)
+    elif args.what == "scan":
+        pairs = [tuple(float(v) for v in s.split(",")) for s in args.pair] if args.pair else list(SCAN)
+        scan(pairs)  # type: ignore[arg-type]
+    else:
+        fig3(args.preset, args.rtol, args.atol)
+
+
+if __name__ == "__main__":
+    main()
