@@ -100,6 +100,7 @@ def fig3(preset: str | None, rtol: float, atol: float) -> None:
     print("|---|---|---|---|---|---|---|---|")
     worst = 0.0
     tc = ts = 0.0
+    run(SCENARIOS[FIG3[0]].params(preset, {"strain_end": 0.05}))  # load the compiled code
     for name in FIG3:
         sc = SCENARIOS[name]
         out, wall = {}, {}

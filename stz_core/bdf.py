@@ -54,10 +54,11 @@ def _inputs(fs: np.ndarray, t: float):
 
 
 @njit
-def _norm(v: np.ndarray, scale: np.ndarray) -> float:
+def _norm(v: np.ndarray, inv_scale: np.ndarray) -> float:
+    """RMS norm of v / scale, given 1 / scale."""
     s = 0.0
     for i in range(v.size):
-        q = v[i] / scale[i]
+        q = v[i] * inv_scale[i]
         s += q * q
     return math.sqrt(s / v.size)
 
@@ -139,7 +140,7 @@ def init(x0, t0, t_bound, first_step, rtol, atol, inputs, c, D, fs, iv, jac, w, 
         interval = abs(t_bound - t0)
         scale = np.empty(n3)
         for i in range(n3):
-            scale[i] = atol + abs(x0[i]) * rtol
+            scale[i] = 1.0 / (atol + abs(x0[i]) * rtol)
         d0 = _norm(x0, scale)
         d1 = _norm(f0, scale)
         if d0 < 1e-5 or d1 < 1e-5:
@@ -187,7 +188,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
     the state after the last accepted step."""
     n3 = D.shape[1]
     y_predict = np.empty(n3)
-    scale = np.empty(n3)
+    scale = np.empty(n3)  # holds 1 / (atol + rtol |x|)
     psi = np.empty(n3)
     x = np.empty(n3)
     d = np.empty(n3)
@@ -233,7 +234,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                 for j in range(order + 1):
                     s += D[j, i]
                 y_predict[i] = s
-                scale[i] = atol + rtol * abs(s)
+                scale[i] = 1.0 / (atol + rtol * abs(s))
             for i in range(n3):
                 s = 0.0
                 for j in range(1, order + 1):
@@ -298,7 +299,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                 continue
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             for i in range(n3):
-                scale[i] = atol + rtol * abs(x[i])
+                scale[i] = 1.0 / (atol + rtol * abs(x[i]))
                 err[i] = error_const[order] * d[i]
             error_norm = _norm(err, scale)
             if error_norm > 1.0:

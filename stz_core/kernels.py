@@ -51,6 +51,24 @@ def constants_array(model: Model) -> np.ndarray:
     return c
 
 
+@njit(inline="always")
+def tanh(u: float) -> float:
+    """tanh, by its series u - u^3/3 where that is exact to rounding (|u| < 1e-5: the
+    next term is below 2e-21 u), which spares the library call in cells far below yield."""
+    if abs(u) < 1e-5:
+        return u * (1.0 - u * u / 3.0)
+    return math.tanh(u)
+
+
+@njit(inline="always")
+def exp_neg(a: float) -> float:
+    """exp(-a) for a >= 0, by its series where that is exact to rounding (a < 1e-5: the
+    next term is below 5e-22), which spares the library call in cells with little flow."""
+    if a < 1e-5:
+        return 1.0 - a * (1.0 - a * (0.5 - a / 6.0))
+    return math.exp(-a)
+
+
 @njit
 def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
     """(gdot_pl, local dchi/dt) of one cell and their derivatives in chi and mu.
@@ -105,7 +123,7 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
     Gam_mu = 2.0 * R0 * (k_mu * Tm + k * Tm_mu)
     # xi = xi0 tanh((tau_fr gdot_pl)^2) (before chidot_final)
     u = (c[C_TAUFR] * g) ** 2
-    th = math.tanh(u)
+    th = tanh(u)
     dxi_dg = c[C_XI0] * (1.0 - th * th) * 2.0 * c[C_TAUFR] ** 2 * g
     xi = c[C_XI0] * th
     xi_chi = dxi_dg * g_chi
@@ -130,7 +148,7 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
             q = tau * strain_rate
             q_chi = 0.0
             q_mu = 0.0
-        vf = math.exp(-(q * q) / rho)
+        vf = exp_neg((q * q) / rho)
         vf_q = -2.0 * q * vf / rho
         av = c[C_A0] * rho / c[C_EPS1]
         ct = c[C_CHITILDE]
@@ -170,11 +188,11 @@ def cell(chi: float, mu: float, d):
     g = d[6] * E * Tm  # gammadot
     bracket = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
     if d[9] > 0.0:
-        bracket -= d[9] * math.tanh((d[10] * g) ** 2) * chi * d[8]  # xi chi / chi_hat
+        bracket -= d[9] * tanh((d[10] * g) ** 2) * chi * d[8]  # xi chi / chi_hat
     src = d[11] * mu0 * E * bracket  # chidot, shear part, per second
     if d[12] > 0.0:
         q = d[15] * g if d[13] else d[14]
-        src += d[12] * (1.0 - math.exp(-(q * q) * d[16]) * chi * d[17])  # vibration part
+        src += d[12] * (1.0 - exp_neg((q * q) * d[16]) * chi * d[17])  # vibration part
     return g, src
 
 
@@ -210,10 +228,10 @@ def rhs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, g: np.ndar
         out[i] = si
         total += gi
     if c[C_D0A2] > 0.0:
-        dy2 = c[C_DY] * c[C_DY]
+        inv_dy2 = 1.0 / (c[C_DY] * c[C_DY])
         for i in range(n - 1):
             D, _ = face_d(0.5 * (g[i] + g[i + 1]), c)
-            flux = D * (x[i + 1] - x[i]) / dy2
+            flux = D * (x[i + 1] - x[i]) * inv_dy2
             out[i] += flux
             out[i + 1] -= flux
     mean = total / n
@@ -265,7 +283,7 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
     The tridiagonal block T is factored with partial pivoting (as LAPACK gttrf),
     then z = T^-1 u for the border column u and the Schur complement
     s = w - v.z, so each solve is two tridiagonal sweeps and a dot product.
-    lu rows: 0 dl, 1 d, 2 du, 3 du2, 4 z, 5 v (and ch in lu[5, N]), 6 s at [6, 0].
+    lu rows: 0 dl, 1 1/d, 2 du, 3 du2, 4 z, 5 v (and ch in lu[5, N]), 6 s at [6, 0].
     """
     n = ipiv.size
     dl, d, du, du2 = lu[0], lu[1], lu[2], lu[3]
@@ -297,6 +315,7 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
     for i in range(n):
         if d[i] == 0.0:
             return False
+        d[i] = 1.0 / d[i]  # kept as reciprocals: the solves multiply
     z = lu[4]
     for i in range(n):
         z[i] = -ch * jac[3, i]
@@ -320,11 +339,11 @@ def _tri_solve(lu: np.ndarray, ipiv: np.ndarray, b: np.ndarray) -> None:
         temp = b[2 * i + 1 - ip] - dl[i] * b[ip]
         b[i] = b[ip]
         b[i + 1] = temp
-    b[n - 1] /= d[n - 1]
+    b[n - 1] *= d[n - 1]
     if n > 1:
-        b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) / d[n - 2]
+        b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) * d[n - 2]
     for i in range(n - 3, -1, -1):
-        b[i] = (b[i] - du[i] * b[i + 1] - du2[i] * b[i + 2]) / d[i]
+        b[i] = (b[i] - du[i] * b[i + 1] - du2[i] * b[i + 2]) * d[i]
 
 
 @njit

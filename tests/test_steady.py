@@ -66,8 +66,13 @@ def test_pressure_default_is_the_fig2_value():
 @pytest.mark.parametrize("case", steady.CASES)
 @pytest.mark.parametrize("rate", [10.0, 1000.0])
 def test_uniform_dynamic_run_ends_at_the_steady_state(case, rate):
+    # At 10/s with friction the uniform state is rate weakening, hence unstable to
+    # localization: a band grows from round-off (a loose tolerance hides it only because
+    # the implicit steps are long enough to damp the growing mode).  Strong diffusion
+    # (D0) suppresses every non-uniform mode and leaves the uniform dynamics unchanged.
     base = steady.case_params(
-        steady.steady_params(overrides={"n_cells": 8, "init_amplitude": 0.0, "chi_init": 0.25}), case
+        steady.steady_params(overrides={"n_cells": 8, "init_amplitude": 0.0, "chi_init": 0.25, "D0": 1e4}),
+        case,
     )
     (ss,) = steady.steady_states(base, rate)
     p = {**base, "strain_rate": rate, "strain_end": 30.0, "output_interval": 0.5}
