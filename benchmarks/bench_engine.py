@@ -6,6 +6,7 @@ Usage:
   python benchmarks/bench_engine.py stick-slip [--repeats K] [--rtol R]
   python benchmarks/bench_engine.py scan [--pair RTOL,ATOL ...]
   python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A]
+  python benchmarks/bench_engine.py calls [--n-cells N]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
 r10-frictional-unvibrated, preset calibrated, 200 cells, init_amplitude 0.1,
 strain 7 (about 25 stress drops).
@@ -128,6 +129,59 @@ def fig3(preset: str | None, rtol: float, atol: float) -> None:
     print(f"| **total** | **{tc:.2f}** | **{ts:.2f}** | **{ts / tc:.1f}x** | {worst:.1e} | | | |\n")
 
 
+def calls(n_cells: int, repeats: int = 7) -> None:
+    """Per-call cost of the model's pieces: numpy/scipy (the scipy engine) against numba."""
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import splu
+
+    from stz_core import kernels
+    from stz_core import model as mdl
+    from stz_core.registry import resolve
+
+    p = resolve("calibrated", {"n_cells": n_cells, "rho": 0.0})
+    m = mdl.Model.from_params(p)
+    x = mdl.initial_state(m, p)
+    x[m.n] = 0.55  # flowing
+    c = kernels.constants_array(m)
+    g, out = np.empty(m.n), np.empty(m.size)
+    jac, w = np.empty((6, m.n + 1)), np.empty((4, m.n))
+    lu, ipiv = np.empty((7, m.n + 1)), np.empty(m.n, dtype=np.int64)
+    eye = identity(m.size, format="csc")
+
+    def numpy_jac_lu() -> None:
+        splu((eye - 1e-5 * mdl.jacobian(m, x, 10.0, 0.0)).tocsc())
+
+    def numba_jac_lu() -> None:
+        kernels.jacobian(x, 10.0, 0.0, c, w, jac)
+        kernels.factor(jac, 1e-5, lu, ipiv)
+
+    def numba_solve() -> None:
+        kernels.solve(jac, lu, ipiv, out)
+
+    lu_np = splu((eye - 1e-5 * mdl.jacobian(m, x, 10.0, 0.0)).tocsc())
+    rows = [
+        ("right-hand side", lambda: mdl.rhs(m, x, 10.0, 0.0), lambda: kernels.rhs(x, 10.0, 0.0, c, g, out)),
+        ("Jacobian + factorisation", numpy_jac_lu, numba_jac_lu),
+        ("solve", lambda: lu_np.solve(out), numba_solve),
+    ]
+    numba_jac_lu()
+    print(f"### Per call at n_cells = {n_cells} (microseconds, medians of {repeats} x 200 calls)\n")
+    print("| piece | numpy / scipy | numba (called from Python) | ratio |\n|---|---|---|---|")
+    for name, slow, fast in rows:
+        ts = []
+        for f in (slow, fast):
+            f()
+            per = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                for _ in range(200):
+                    f()
+                per.append((time.perf_counter() - t0) / 200 * 1e6)
+            ts.append(statistics.median(per))
+        print(f"| {name} | {ts[0]:.1f} | {ts[1]:.1f} | {ts[0] / ts[1]:.0f}x |")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -140,12 +194,16 @@ def main() -> None:
     c.add_argument("--preset", default=None)
     c.add_argument("--rtol", type=float, default=1e-10)
     c.add_argument("--atol", type=float, default=1e-12)
+    d = sub.add_parser("calls")
+    d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
     if args.what == "stick-slip":
         stick_slip(args.repeats, args.rtol)
     elif args.what == "scan":
         pairs = [tuple(float(v) for v in s.split(",")) for s in args.pair] if args.pair else list(SCAN)
         scan(pairs)  # type: ignore[arg-type]
+    elif args.what == "calls":
+        calls(args.n_cells)
     else:
         fig3(args.preset, args.rtol, args.atol)
 
