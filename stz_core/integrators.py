@@ -118,22 +118,13 @@ ENGINES = ("compiled", "scipy")
 _warned = [False]
 
 
-def compiled_available() -> bool:
-    """Whether the compiled engine can be used (numba importable)."""
-    try:
-        from . import engine_compiled  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def make_integrator(name: str, model: Model, rtol: float, atol: float) -> Integrator:
     """The integrator of engine ``name`` for ``model`` (``compiled`` falls back to
     ``scipy`` with a warning when numba is missing)."""
     if name == "compiled":
         try:
             from .engine_compiled import CompiledIntegrator
-        except ImportError as exc:
+        except Exception as exc:  # numba missing (ImportError) or unable to set up its cache
             if not _warned[0]:
                 _warned[0] = True
                 warnings.warn(

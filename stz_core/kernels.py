@@ -19,8 +19,6 @@ gamma and the row of gamma are zero.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 
@@ -194,12 +192,6 @@ def cell(chi: float, mu: float, d):
         q = d[15] * g if d[13] else d[14]
         src += d[12] * (1.0 - exp_neg((q * q) * d[16]) * chi * d[17])  # vibration part
     return g, src
-
-
-@njit
-def point_rates(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
-    """(gdot_pl, local dchi/dt) of one cell, without derivatives."""
-    return cell(chi, mu, derived(c, strain_rate, rho))
 
 
 @njit
@@ -379,11 +371,6 @@ def dense_jacobian(jac: np.ndarray, n: int) -> np.ndarray:
     J[n, : n + 1] = jac[4]
     J[n + 1, : n + 1] = jac[5]
     return J
-
-
-def params_constants(p: Mapping[str, Any]) -> np.ndarray:
-    """Shortcut: the constants array of a resolved parameter set."""
-    return constants_array(Model.from_params(p))
 
 
 @njit
