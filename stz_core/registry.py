@@ -180,10 +180,15 @@ _PARAMETERS: tuple[Parameter, ...] = (
     _p("rho_floor", "", "1", 1e-9,
        "smallest rho used inside m_eq only, to smooth the yield kink (0 = exact kink)",
        "numerics", minimum=0.0, maximum=1e-3),
-    _p("rtol", "", "1", 1e-6, "relative tolerance of the time integrator", "numerics",
+    _p("rtol", "", "1", 1e-8,
+       "relative tolerance of the time integrator (1e-8: stick-slip event counts converged)", "numerics",
        minimum=1e-12, maximum=1e-1),
     _p("atol", "", "1", 1e-9, "absolute tolerance of the time integrator", "numerics",
        minimum=1e-15, maximum=1e-1),
+    _p("engine", "", "", "compiled",
+       "time integrator: compiled (numba BDF, analytic Jacobian, O(N) solve; falls back to scipy "
+       "without numba) or scipy (scipy's BDF, the reference)", "numerics", kind="choice",
+       choices=("compiled", "scipy")),
     _p("output_interval", "", "1", 0.01, "imposed-strain interval between outputs of a run",
        "numerics", minimum=0.0, maximum=100.0, min_inclusive=False),
 )
