@@ -160,7 +160,10 @@ def run_diagnostics(
     stress = sense * np.asarray(stress, dtype=float)
     i_peak = int(np.argmax(stress))
     peak = float(stress[i_peak])
-    tail = strain >= strain[-1] - STEADY_FRACTION * (strain[-1] - strain[0])
+    # the tail starts on an output point; a relative margin of 1e-9 of the range keeps that point
+    # in whatever the rounding of the strain series (a mirrored run must select the same samples)
+    span = strain[-1] - strain[0]
+    tail = strain >= strain[-1] - STEADY_FRACTION * span - 1e-9 * abs(span)
     steady = float(np.mean(stress[tail]))
     drops = stress_drops(strain, stress, drop_threshold * max(abs(peak), 1e-300))
     events = drops[1:]

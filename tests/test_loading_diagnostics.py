@@ -106,3 +106,18 @@ def test_run_through_a_rate_step_integrates_each_side_with_its_own_rate():
     np.testing.assert_allclose(r["strain"], np.arange(7) * 0.01, rtol=1e-6, atol=1e-10)
     np.testing.assert_allclose(r["mu"], 109 / 40 * r["strain"], rtol=1e-5, atol=1e-12)
     assert r["time"][-1] == pytest.approx(1e-4 + 0.05 / 300.0, rel=1e-12)
+
+
+def test_steady_stress_does_not_depend_on_the_rounding_of_the_strain_series():
+    """The tail starts on an output point: one ulp in the strain series must not move a
+    sample in or out of it (a mirrored run carries such rounding differences)."""
+    from stz_core.diagnostics import run_diagnostics
+
+    strain = np.arange(76) * 0.02
+    stress = 1e6 + 1e5 * np.sin(7.0 * strain)  # distinct values, so a moved sample shows
+    width = np.zeros_like(strain)
+    exact = run_diagnostics(strain, stress, width, width).steady_stress
+    for nudge in (np.nextafter, lambda a, b: np.nextafter(a, -b)):
+        shifted = strain.copy()
+        shifted[60] = nudge(shifted[60], np.inf)  # 1.2, where the last 20 % begin
+        assert run_diagnostics(shifted, stress, width, width).steady_stress == exact
