@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     calloc,
@@ -32,6 +33,11 @@ STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 class InstantiationError(RuntimeError):
     """fmi2Instantiate failed; the message includes what the FMU logged."""
+
+
+class InitializationError(RuntimeError):
+    """The FMU refused its initialization (its parameters); the message
+    includes what it logged.  The instance has been freed."""
 
 
 @dataclass
@@ -148,5 +154,12 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
         slave.set(start)
     if initialize:
         fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        try:
+            fmu.exitInitializationMode()
+        except FMICallException as exc:
+            logged = "; ".join(r.message for r in slave.log if r.status in ("error", "fatal"))
+            slave.close()
+            raise InitializationError(
+                f"{Path(path).name} refused its initialization ({exc}): {logged or 'nothing logged'}"
+            ) from None
     return slave

@@ -3,7 +3,8 @@
 ``thickness`` is the gouge layer's own registry entry (same name, unit,
 default and range), so the loader and the gouge agree on h by construction.
 The default load velocity is h x the registry's default strain rate, so the
-default loader drives the layer at its default rate.  The block starts at
+default loader drives the layer at its default rate.  The dashpot (``damping``)
+is off by default.  The block starts at
 ``initial_velocity_fraction`` x the load velocity, with the spring unstretched.
 """
 
@@ -21,12 +22,17 @@ ParameterError = registry.ParameterError
 
 _GOUGE = registry.REGISTRY
 
+#: Largest load-point speed, m/s.  The load point may move backwards exactly
+#: when the gouge registry allows a negative strain rate (reversed shear).
+MAX_LOAD_SPEED = 1e4
+_REVERSIBLE = _GOUGE["strain_rate"].minimum is None or _GOUGE["strain_rate"].minimum < 0.0
+
 _PARAMETERS: tuple[Any, ...] = (
     Parameter(
         "load_velocity", "V", "m/s",
         float(_GOUGE["thickness"].default) * float(_GOUGE["strain_rate"].default),
         "velocity of the load point (an input, so it can change during a run)", "loading",
-        minimum=0.0, maximum=1e4,
+        minimum=-MAX_LOAD_SPEED if _REVERSIBLE else 0.0, maximum=MAX_LOAD_SPEED,
     ),
     Parameter(
         "block_mass", "M", "kg/m^2", 1e5,
@@ -38,6 +44,12 @@ _PARAMETERS: tuple[Any, ...] = (
         "stiffness", "k", "Pa/m", 1e12,
         "stiffness of the loading spring per unit area (G/thickness of the default layer is 5.45e9)",
         "model", minimum=0.0, maximum=1e18, min_inclusive=False,
+    ),
+    Parameter(
+        "damping", "c", "Pa.s/m", 0.0,
+        "viscosity of a dashpot in parallel with the spring, per unit area: it resists the velocity of the "
+        "block relative to the load point (0: no dashpot; critical damping of the block is 2 sqrt(k M))",
+        "model", minimum=0.0, maximum=1e18,
     ),
     Parameter(
         "initial_velocity_fraction", "v0/V", "1", 1.0,

@@ -17,6 +17,7 @@ BASE_UNITS: Mapping[str, Mapping[str, int]] = {
     "1": {},
     "Pa": {"kg": 1, "m": -1, "s": -2},
     "Pa/m": {"kg": 1, "m": -2, "s": -2},
+    "Pa.s/m": {"kg": 1, "m": -2, "s": -1},
     "m": {"m": 1},
     "m/s": {"m": 1, "s": -1},
     "s": {"s": 1},

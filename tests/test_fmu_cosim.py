@@ -186,13 +186,8 @@ def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):
         s.fmu.doStep(DT, DT)
     finally:
         s.close()
-    bad = host.load(fmus.loader, "bad", {"block_mass": 0.0})
-    try:
-        assert any("'block_mass'" in m for m in bad.messages("error"))
-        with pytest.raises(FMICallException):
-            bad.fmu.doStep(0.0, DT)
-    finally:
-        bad.close()
+    with pytest.raises(host.InitializationError, match="'block_mass'"):
+        host.load(fmus.loader, "bad", {"block_mass": 0.0})
 
 
 def test_soft_spring_block_oscillates_at_the_spring_mass_period_and_settles(fmus):

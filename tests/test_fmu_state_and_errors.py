@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Discard
+from fmpy.fmi2 import fmi2Discard, fmi2Fatal
 from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
 
 from fmu import host
@@ -130,19 +130,31 @@ def test_do_step_refuses_a_current_time_that_is_not_its_own(fmus, current_time):
      ({"diffusion_form": "cubic"}, "'diffusion_form'"), ({"preset": "nonesuch"}, "'nonesuch'"),
      ({"B": 100.0}, "'A', 'B', 'chi_hat'")],
 )
-def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start, named):
+def test_bad_parameters_are_refused_at_initialization_with_a_message(fmus, start, named, capfd):
+    """exitInitializationMode returns fmi2Fatal on purpose (an exception in fmpy);
+    the instance stays intact: later calls are refused, and freeing it is safe."""
     s = host.load(fmus.gouge, "badparam", start, initialize=False)
     try:
         s.fmu.enterInitializationMode()
-        s.fmu.exitInitializationMode()
+        with pytest.raises(FMICallException) as exc:
+            s.fmu.exitInitializationMode()
+        assert exc.value.status == fmi2Fatal
         refusal = [m for m in s.messages("error") if "initialization refused" in m]
         assert refusal and named in refusal[0]
+        assert named in capfd.readouterr().err  # said on stderr too: fmpy hides the log by default
         with pytest.raises(FMICallException) as exc:
             s.fmu.doStep(0.0, DT)
         assert exc.value.status == fmi2Discard
         assert named in s.messages("error")[-1]
+        # the instance is intact: its variables still read
+        assert s.get_reals(["shear_stress"]) == [float(resolve()["initial_stress"])]
     finally:
         s.close()
+
+
+def test_host_load_turns_refused_parameters_into_an_error_naming_them(fmus):
+    with pytest.raises(host.InitializationError, match="'pressure'"):
+        host.load(fmus.gouge, "badparam", {"pressure": -1.0})
 
 
 def test_parameters_are_fixed_after_initialization(fmus):
