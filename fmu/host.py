@@ -59,6 +59,7 @@ class LoadedSlave:
     log: list[LogRecord] = field(default_factory=list)
     callbacks: Any = None
     key: int = 0
+    remove: bool = True
 
     @property
     def variables(self) -> dict[str, Any]:
@@ -97,7 +98,8 @@ class LoadedSlave:
             self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            if self.remove:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
             _LOGS.pop(self.key, None)
 
 
@@ -122,16 +124,21 @@ _LOGGER = fmi2CallbackLoggerTYPE(_log)
 
 
 def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None = None,
-         start_time: float = 0.0, initialize: bool = True) -> LoadedSlave:
-    """Extract and instantiate the FMU at ``path``, set ``start`` values and
-    (unless ``initialize`` is False) run it through initialization."""
-    md = read_model_description(str(path))
-    unzip_dir = extract(str(path))
+         start_time: float | None = 0.0, initialize: bool = True) -> LoadedSlave:
+    """Extract and instantiate the FMU at ``path``, call fmi2SetupExperiment
+    (unless ``start_time`` is None), set ``start`` values and (unless
+    ``initialize`` is False) run it through initialization.
+
+    ``path`` may also be a folder an FMU was extracted into; it is then used
+    as it is and left in place by :meth:`LoadedSlave.close`."""
+    extracted = Path(path).is_dir()
+    md = read_model_description(str(Path(path) / "modelDescription.xml") if extracted else str(path))
+    unzip_dir = str(path) if extracted else extract(str(path))
     fmu = FMU2Slave(
         guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=md.coSimulation.modelIdentifier,
         instanceName=instance_name,
     )
-    slave = LoadedSlave(fmu, md, unzip_dir)
+    slave = LoadedSlave(fmu, md, unzip_dir, remove=not extracted)
     key = next(_KEYS)
     _LOGS[key] = slave.log
     callbacks = fmi2CallbackFunctions()
@@ -146,10 +153,12 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
         fmu.instantiate(callbacks=callbacks, loggingOn=True)
     except Exception as exc:
         _LOGS.pop(key, None)
-        shutil.rmtree(unzip_dir, ignore_errors=True)
+        if not extracted:
+            shutil.rmtree(unzip_dir, ignore_errors=True)
         logged = "; ".join(r.message for r in slave.log) or "nothing logged"
         raise InstantiationError(f"could not instantiate {Path(path).name}: {exc}: {logged}") from None
-    fmu.setupExperiment(startTime=start_time)
+    if start_time is not None:
+        fmu.setupExperiment(startTime=start_time)
     if start:
         slave.set(start)
     if initialize:
