@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 from fmu import host
 from fmu.cosim import cosimulate
+from fmu.loader_params import MAX_LOAD_SPEED
 from fmu.spring_block import BlockState, step
 from stz_core.cli import main
 from stz_core.registry import resolve
@@ -175,7 +176,8 @@ def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):
     try:
         s.fmu.doStep(0.0, DT)
         before = s.get_reals(["position", "velocity"])
-        for name, value in (("shear_stress", math.nan), ("load_velocity", -1.0), ("load_velocity", math.inf)):
+        for name, value in (("shear_stress", math.nan), ("load_velocity", -2 * MAX_LOAD_SPEED),
+                            ("load_velocity", math.inf)):
             s.set({name: value})
             with pytest.raises(FMICallException) as exc:
                 s.fmu.doStep(DT, DT)

@@ -13,10 +13,13 @@ from fmpy.fmi2 import fmi2Discard, fmi2Fatal
 from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
 
 from fmu import host
-from stz_core.registry import resolve
+from stz_core.registry import REGISTRY, resolve
 
 N_CELLS = 30
 DT = 1e-4
+#: A strain rate below the registry's range (whatever its sign convention).
+BELOW_RATE_RANGE = (REGISTRY["strain_rate"].minimum if REGISTRY["strain_rate"].minimum is not None
+                    else -REGISTRY["strain_rate"].maximum) - 1.0
 
 
 def _run(slave: host.LoadedSlave, t0: float, n: int, dt: float = DT) -> np.ndarray:
@@ -83,7 +86,7 @@ def test_two_instances_with_different_parameters_are_independent(fmus):
 
 @pytest.mark.parametrize(
     ("name", "value"),
-    [("strain_rate", math.nan), ("strain_rate", math.inf), ("strain_rate", -1.0), ("rho", -0.1),
+    [("strain_rate", math.nan), ("strain_rate", math.inf), ("strain_rate", BELOW_RATE_RANGE), ("rho", -0.1),
      ("rho", math.nan)],
 )
 def test_bad_inputs_give_discard_and_a_message_and_leave_the_state(fmus, name, value):
