@@ -35,16 +35,23 @@ builds, or a process that imports another <code>stz_core</code>, do not share co
 
 STATUS_NOTES = """
 <h2>Status codes</h2>
+<p>pythonfmu 0.7 can return only OK, Discard (from a step) and Fatal.  A call that is not allowed
+in the current state of the FMI 2.0 state machine, or that carries a mistake (setting an output, an
+unknown value reference, a variable of another type, a fixed parameter after initialization, a
+state that is unreadable, of another FMU or incomplete), is refused: it returns
+<code>fmi2OK</code>, logs a message with status error naming the mistake, and changes nothing.
+Note that the binary forwards messages only when logging is on.</p>
 <ul>
 <li><code>fmi2DoStep</code> returns <code>fmi2Discard</code>, leaves the state unchanged and logs the
-reason when an input is bad (NaN, infinite or out of range), when <code>currentCommunicationPoint</code>
-is not the FMU's own time, or when the implicit solver fails.  (pythonfmu 0.7 can report only
-OK or Discard from a step without destroying the instance.)</li>
-<li>Parameters outside their ranges are refused at <code>fmi2ExitInitializationMode</code> by a logged
-message (status error) naming the parameter; every later <code>fmi2DoStep</code> then returns
-<code>fmi2Discard</code> with that message.</li>
+reason when an input is bad (NaN, infinite or outside the registry's range), when
+<code>currentCommunicationPoint</code> is not the FMU's own time, when the step size is not positive,
+when it is called outside step mode, or when the implicit solver fails.</li>
+<li>Parameters outside their ranges are refused at <code>fmi2ExitInitializationMode</code>, which then
+returns <code>fmi2Fatal</code> on purpose (so that a master cannot take the run for a success) after
+logging the parameter and its range; the instance stays intact, every later call is refused, and
+<code>fmi2Reset</code> and <code>fmi2FreeInstance</code> are safe.</li>
 <li><code>canGetAndSetFMUstate</code> and <code>canSerializeFMUstate</code> are true: the state holds every
-value needed to continue identically.</li>
+value needed to continue identically, and is checked completely before it is restored.</li>
 </ul>
 """
 
