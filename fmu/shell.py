@@ -217,9 +217,18 @@ class FmuShell(Fmi2Slave):
     def _get(self, kind: str, vrs: Iterable[Any]) -> list[Any]:
         call = f"fmi2Get{kind}"
         _, convert, placeholder = _TYPES[kind]
+        cls = _TYPES[kind][0]
         refs = list(vrs)
         out = [placeholder] * len(refs)
         for i, vr in enumerate(refs):
+            var = self.vars.get(vr) if type(vr) is int else None
+            if isinstance(var, cls):  # the usual case, without the guard's closure
+                try:
+                    out[i] = convert(var.getter())
+                    continue
+                except Exception:  # reported by the guarded read below
+                    pass
+
             def read(vr: Any = vr) -> Any:
                 return convert(self._variable(call, vr, kind).getter())
             out[i] = self._guard(call, read, placeholder)
