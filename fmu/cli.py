@@ -25,9 +25,13 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--preset", default=None, help="gouge parameter preset")
     c.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="a gouge parameter (repeatable; 'stz params' lists them)")
+    from .loader_params import LOADER_REGISTRY
+
+    loader_names = ", ".join(
+        f"{p.name} ({p.unit})" for p in LOADER_REGISTRY.values() if p.name != "thickness"
+    )
     c.add_argument("--loader", dest="loader", action="append", default=[], metavar="NAME=VALUE",
-                   help="a loader parameter: load_velocity (m/s), block_mass (kg/m^2), stiffness (Pa/m), "
-                        "initial_velocity_fraction (1); thickness is the gouge's")
+                   help=f"a loader parameter: {loader_names}; thickness is the gouge's")
     c.add_argument("--stop-time", type=float, default=None, metavar="S",
                    help="end time, s (default: the FMU's DefaultExperiment)")
     c.add_argument("--step", type=float, default=None, metavar="S",

@@ -159,7 +159,8 @@ def test_cli_cosim_writes_csv_and_figure(tmp_path):
     ("args", "message"),
     [(["--loader", "stiffness=-5"], "'stiffness'"), (["--loader", "mass=3"], "unknown loader parameter"),
      (["--step", "1e-3"], "too long: the block oscillates with period"), (["--step", "-1"], "--step"),
-     (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge")],
+     (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge"),
+     (["--loader", "damping=-1"], "'damping'")],
 )
 def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, capsys, args, message):
     out = tmp_path / "run"

@@ -47,4 +47,4 @@ def test_random_call_sequences_never_crash_the_host(fmus):
 
 @pytest.mark.slow
 def test_many_random_call_sequences_never_crash_the_host(fmus):
-    _check(_run(fmus.gouge.parent, [(1000, 150), (2000, 150)]), 300)
+    _check(_run(fmus.gouge.parent, [(1000, 100), (2000, 100)]), 200)

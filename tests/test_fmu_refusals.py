@@ -103,6 +103,14 @@ def test_a_variable_of_another_type_is_refused(gouge):
     _continues_like_the_core(gouge, 1)
 
 
+def test_a_null_string_is_refused(fmus):
+    s = host.load(fmus.gouge, "null", initialize=False)
+    try:
+        _refused(s, lambda: s.fmu.setString([s.vr("preset")], [None]), "'preset'", "NULL")
+    finally:
+        s.close()
+
+
 def test_a_call_with_one_bad_reference_sets_nothing(gouge):
     rate = gouge.vr("strain_rate")
     _refused(gouge, lambda: gouge.fmu.setReal([rate, 9999], [300.0, 1.0]), "9999", "none of the 2 values")
