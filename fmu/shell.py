@@ -182,15 +182,22 @@ class FmuShell(Fmi2Slave):
         nothing may propagate into pythonfmu's binary."""
         try:
             return body()
-        except Refusal as refusal:
-            self.log(str(refusal), refusal.status)
-        except KeyboardInterrupt:
+        except BaseException as exc:  # a defect must not crash the host either
+            try:
+                self._report(call, exc)
+            except BaseException:  # not even a failing report may escape
+                pass
+        return fallback
+
+    def _report(self, call: str, exc: BaseException) -> None:
+        if isinstance(exc, Refusal):
+            self.log(str(exc), exc.status)
+        elif isinstance(exc, KeyboardInterrupt):
             self.log(f"{call} interrupted; the state is unchanged", Fmi2Status.error)
             _thread.interrupt_main()  # deliver it to the host once this call has returned
-        except BaseException as exc:
+        else:
             self.log(f"{call} failed with an internal error ({exc!r}); the state is unchanged",
                      Fmi2Status.error)
-        return fallback
 
     def _require(self, call: str, *phases: Phase) -> None:
         if self._phase in phases:

@@ -287,3 +287,26 @@ def test_the_host_process_survives_each_mistake_and_exits_normally(fmus, mistake
         assert "'%s%s%n%x'" in done.stderr
     else:
         assert float(done.stdout.split()[-1]) > 0.0  # it stepped on and sheared the layer
+
+
+def test_an_internal_error_in_the_model_is_refused_not_raised_into_the_binary(fmus, gouge):
+    """A defect in the model code (here an injected ZeroDivisionError in the
+    vendored core) gives fmi2Discard with a message, not fmi2Fatal and a crash."""
+    layer_module = sys.modules[f"stzgouge_{fmus.source_hash}_code.stz_core.layer"]
+    original = layer_module.GougeLayer.advance
+
+    def broken(self, *args, **kwargs):
+        raise ZeroDivisionError("injected for the test")
+
+    before = _readings(gouge)
+    layer_module.GougeLayer.advance = broken
+    try:
+        with pytest.raises(FMICallException) as exc:
+            gouge.fmu.doStep(DT, DT)
+    finally:
+        layer_module.GougeLayer.advance = original
+    assert exc.value.status == fmi2Discard
+    assert "internal error" in gouge.messages("error")[-1]
+    assert "injected for the test" in gouge.messages("error")[-1]
+    assert _same(_readings(gouge), before)
+    _continues_like_the_core(gouge, 1)
