@@ -11,10 +11,11 @@ such as SIGABRT from glibc's heap checks, or SIGSEGV, included).
 in the child, to compare with the unprotected pythonfmu binary.  ``--valgrind``
 runs one child under valgrind's memcheck instead and counts the invalid memory
 accesses reported inside the FMU binaries (the exit-time use-after-free shows
-as an invalid read in ``finalizePythonInterpreter``).
+as an invalid read in ``finalizePythonInterpreter``); ``--core-only`` runs the
+core the same way without any FMU, for comparison.
 
     python benchmarks/probe_fmu_exit.py --runs 200 [--malloc-debug] [--unguarded]
-    python benchmarks/probe_fmu_exit.py --valgrind [--unguarded]
+    python benchmarks/probe_fmu_exit.py --valgrind [--unguarded | --core-only]
 """
 
 from __future__ import annotations
@@ -64,7 +65,22 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def child_command(fmus: Path, unguarded: bool) -> list[str]:
+#: The same good inputs stepped through the core directly, without any FMU (``--core-only``).
+CORE_CHILD = textwrap.dedent("""
+    import sys, faulthandler
+    faulthandler.enable()
+    from stz_core.layer import GougeLayer
+    from stz_core.registry import resolve
+    layer = GougeLayer(resolve(overrides={"n_cells": 20}))
+    for rate, rho in [(100.0, 5e-4), (50.0, 0.0), (100.0, 1e-3)]:
+        layer.advance(1e-4, rate, rho)
+    sys.exit(0)
+""")
+
+
+def child_command(fmus: Path, unguarded: bool, core_only: bool = False) -> list[str]:
+    if core_only:
+        return [sys.executable, "-c", CORE_CHILD]
     return [sys.executable, "-c", CHILD, str(fmus / "StzGouge.fmu"), str(fmus / "SpringBlockLoader.fmu"),
             "1" if unguarded else "0"]
 
@@ -95,7 +111,7 @@ def run_many(fmus: Path, runs: int, malloc_debug: bool, unguarded: bool) -> int:
     return len(crashes)
 
 
-def run_valgrind(fmus: Path, unguarded: bool) -> int:
+def run_valgrind(fmus: Path, unguarded: bool, core_only: bool = False) -> int:
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         raise SystemExit("valgrind is not installed")
@@ -103,14 +119,18 @@ def run_valgrind(fmus: Path, unguarded: bool) -> int:
         log = Path(tmp) / "memcheck.txt"
         env = child_env(False)
         env["PYTHONMALLOC"] = "malloc"  # let memcheck see every Python allocation
-        subprocess.run([valgrind, "--num-callers=12", f"--log-file={log}", *child_command(fmus, unguarded)],
+        subprocess.run([valgrind, "--num-callers=12", f"--log-file={log}",
+                        *child_command(fmus, unguarded, core_only)],
                        env=env, capture_output=True, text=True, timeout=1800)
         text = log.read_text()
     records = re.split(r"\n==\d+== \n", text)
-    inside = [r for r in records if re.search(r"Invalid (read|write|free)", r)
-              and re.search(r"StzGouge\.so|SpringBlockLoader\.so", r)]
-    print(f"valgrind memcheck ({'exit guard disabled' if unguarded else 'exit guard on'}): "
-          f"{len(inside)} invalid accesses inside the FMU binaries")
+    invalid = [r for r in records if re.search(r"Invalid (read|write|free)", r)]
+    # ld.so's own string reads while it maps libraries are a known memcheck false positive
+    outside_loader = [r for r in invalid if "dl-load.c" not in r]
+    inside = [r for r in invalid if re.search(r"StzGouge\.so|SpringBlockLoader\.so", r)]
+    mode = "core only, no FMU" if core_only else ("exit guard disabled" if unguarded else "exit guard on")
+    print(f"valgrind memcheck ({mode}): {len(invalid)} invalid accesses, {len(outside_loader)} outside "
+          f"ld.so's library mapping, {len(inside)} inside the FMU binaries")
     for r in inside:
         print(textwrap.indent("\n".join(r.strip().splitlines()[:6]), "  "))
     return len(inside)
@@ -122,6 +142,8 @@ def main() -> None:
     ap.add_argument("--malloc-debug", action="store_true", help="PYTHONMALLOC=debug in the children")
     ap.add_argument("--unguarded", action="store_true", help="disable the FMUs' exit guard in the children")
     ap.add_argument("--valgrind", action="store_true", help="one child under valgrind's memcheck")
+    ap.add_argument("--core-only", action="store_true",
+                    help="with --valgrind: step the core directly, without the FMUs, for comparison")
     ap.add_argument("--fmu-dir", type=Path, default=None, help="prebuilt FMUs (default: build them afresh)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="stz_exit_probe_") as tmp:
@@ -131,7 +153,7 @@ def main() -> None:
 
             fmus = build(Path(tmp)).gouge.parent
         if args.valgrind:
-            run_valgrind(fmus, args.unguarded)
+            run_valgrind(fmus, args.unguarded, args.core_only)
         else:
             run_many(fmus, args.runs, args.malloc_debug, args.unguarded)
 
