@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     calloc,
@@ -32,6 +33,11 @@ STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 class InstantiationError(RuntimeError):
     """fmi2Instantiate failed; the message includes what the FMU logged."""
+
+
+class InitializationError(RuntimeError):
+    """The FMU refused its initialization (its parameters); the message
+    includes what it logged.  The instance has been freed."""
 
 
 @dataclass
@@ -53,6 +59,7 @@ class LoadedSlave:
     log: list[LogRecord] = field(default_factory=list)
     callbacks: Any = None
     key: int = 0
+    remove: bool = True
 
     @property
     def variables(self) -> dict[str, Any]:
@@ -91,7 +98,8 @@ class LoadedSlave:
             self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            if self.remove:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
             _LOGS.pop(self.key, None)
 
 
@@ -116,16 +124,21 @@ _LOGGER = fmi2CallbackLoggerTYPE(_log)
 
 
 def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None = None,
-         start_time: float = 0.0, initialize: bool = True) -> LoadedSlave:
-    """Extract and instantiate the FMU at ``path``, set ``start`` values and
-    (unless ``initialize`` is False) run it through initialization."""
-    md = read_model_description(str(path))
-    unzip_dir = extract(str(path))
+         start_time: float | None = 0.0, initialize: bool = True) -> LoadedSlave:
+    """Extract and instantiate the FMU at ``path``, call fmi2SetupExperiment
+    (unless ``start_time`` is None), set ``start`` values and (unless
+    ``initialize`` is False) run it through initialization.
+
+    ``path`` may also be a folder an FMU was extracted into; it is then used
+    as it is and left in place by :meth:`LoadedSlave.close`."""
+    extracted = Path(path).is_dir()
+    md = read_model_description(str(Path(path) / "modelDescription.xml") if extracted else str(path))
+    unzip_dir = str(path) if extracted else extract(str(path))
     fmu = FMU2Slave(
         guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=md.coSimulation.modelIdentifier,
         instanceName=instance_name,
     )
-    slave = LoadedSlave(fmu, md, unzip_dir)
+    slave = LoadedSlave(fmu, md, unzip_dir, remove=not extracted)
     key = next(_KEYS)
     _LOGS[key] = slave.log
     callbacks = fmi2CallbackFunctions()
@@ -140,13 +153,22 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
         fmu.instantiate(callbacks=callbacks, loggingOn=True)
     except Exception as exc:
         _LOGS.pop(key, None)
-        shutil.rmtree(unzip_dir, ignore_errors=True)
+        if not extracted:
+            shutil.rmtree(unzip_dir, ignore_errors=True)
         logged = "; ".join(r.message for r in slave.log) or "nothing logged"
         raise InstantiationError(f"could not instantiate {Path(path).name}: {exc}: {logged}") from None
-    fmu.setupExperiment(startTime=start_time)
+    if start_time is not None:
+        fmu.setupExperiment(startTime=start_time)
     if start:
         slave.set(start)
     if initialize:
         fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        try:
+            fmu.exitInitializationMode()
+        except FMICallException as exc:
+            logged = "; ".join(r.message for r in slave.log if r.status in ("error", "fatal"))
+            slave.close()
+            raise InitializationError(
+                f"{Path(path).name} refused its initialization ({exc}): {logged or 'nothing logged'}"
+            ) from None
     return slave

@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 from fmu import host
 from fmu.cosim import cosimulate
+from fmu.loader_params import MAX_LOAD_SPEED
 from fmu.spring_block import BlockState, step
 from stz_core.cli import main
 from stz_core.registry import resolve
@@ -158,7 +159,8 @@ def test_cli_cosim_writes_csv_and_figure(tmp_path):
     ("args", "message"),
     [(["--loader", "stiffness=-5"], "'stiffness'"), (["--loader", "mass=3"], "unknown loader parameter"),
      (["--step", "1e-3"], "too long: the block oscillates with period"), (["--step", "-1"], "--step"),
-     (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge")],
+     (["--set", "pressure=0"], "'pressure'"), (["--loader", "thickness=1"], "must equal the gouge"),
+     (["--loader", "damping=-1"], "'damping'")],
 )
 def test_cli_cosim_refuses_bad_parameters_and_writes_nothing(fmus, tmp_path, capsys, args, message):
     out = tmp_path / "run"
@@ -175,7 +177,8 @@ def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):
     try:
         s.fmu.doStep(0.0, DT)
         before = s.get_reals(["position", "velocity"])
-        for name, value in (("shear_stress", math.nan), ("load_velocity", -1.0), ("load_velocity", math.inf)):
+        for name, value in (("shear_stress", math.nan), ("load_velocity", -2 * MAX_LOAD_SPEED),
+                            ("load_velocity", math.inf)):
             s.set({name: value})
             with pytest.raises(FMICallException) as exc:
                 s.fmu.doStep(DT, DT)
@@ -186,13 +189,8 @@ def test_loader_refuses_bad_inputs_and_parameters_with_messages(fmus):
         s.fmu.doStep(DT, DT)
     finally:
         s.close()
-    bad = host.load(fmus.loader, "bad", {"block_mass": 0.0})
-    try:
-        assert any("'block_mass'" in m for m in bad.messages("error"))
-        with pytest.raises(FMICallException):
-            bad.fmu.doStep(0.0, DT)
-    finally:
-        bad.close()
+    with pytest.raises(host.InitializationError, match="'block_mass'"):
+        host.load(fmus.loader, "bad", {"block_mass": 0.0})
 
 
 def test_soft_spring_block_oscillates_at_the_spring_mass_period_and_settles(fmus):
