@@ -5,9 +5,10 @@ vendored copy of the core is extracted to a fresh temporary directory by every
 host (and deleted afterwards), and for read-only installs it falls back to a
 path-keyed user directory.  Here the cache of the compiled modules lives in
 ``<user cache>/stz-gouge/numba/<digest>``, where the digest is taken over the
-contents of every compiled module: every copy of the same code (editable,
-installed, vendored into an FMU under another package name) shares one cache,
-and any change of the code gets a fresh one.  ``NUMBA_CACHE_DIR``, if set, is used
+contents of every compiled module and the package's import name: every copy of
+the same code under the same name (editable, installed) shares one cache, a
+copy vendored into an FMU under another package name has its own, and any
+change of the code gets a fresh one.  ``NUMBA_CACHE_DIR``, if set, is used
 as the base instead of the user cache directory.
 
 Importing this module imports numba; :mod:`stz_core.engines` catches its absence.
@@ -46,8 +47,16 @@ def user_cache_dir() -> Path:
 
 @functools.lru_cache(maxsize=1)
 def source_digest() -> str:
-    """Digest of the compiled modules' contents (and of the numba version)."""
+    """Digest of the compiled modules' contents, of the numba version and of the
+    package's import name.
+
+    The name is part of the key because numba's cached code refers to the other
+    compiled functions it calls by their module's import name: a copy vendored
+    into an FMU under another name, loading entries written by ``stz_core``,
+    would import ``stz_core`` (absent from the host, or another one).  Each copy
+    therefore compiles once on a machine and is served from its cache after."""
     h = hashlib.sha256(numba.__version__.encode())
+    h.update(str(__package__).encode())
     for name in COMPILED_MODULES:
         h.update((_HERE / name).read_bytes())
     return h.hexdigest()[:20]

@@ -108,7 +108,7 @@ _PROBE = """
 
 
 @pytest.mark.slow
-def test_compile_cache_serves_fresh_processes_and_vendored_copies(tmp_path):
+def test_compile_cache_serves_fresh_processes_and_each_vendored_copy(tmp_path):
     # A private cache base, so that the first process compiles for certain.
     env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     first = _python(_PROBE.format(pkg="stz_core"), env)
@@ -128,6 +128,13 @@ def test_compile_cache_serves_fresh_processes_and_vendored_copies(tmp_path):
     third = _python(_PROBE.format(pkg="stzgouge_abc123_code.stz_core"),
                     {**env, "PYTHONPATH": str(tmp_path / "vendored")})
     assert third.returncode == 0, third.stderr
-    hits3, misses3, stress3 = third.stdout.split()
-    assert int(misses3) == 0 and int(hits3) > 0
+    _, misses3, stress3 = third.stdout.split()
+    # its own cache entries: numba's code names the modules it calls by their import name
+    assert int(misses3) > 0
     assert stress3 == stress1
+    fourth = _python(_PROBE.format(pkg="stzgouge_abc123_code.stz_core"),
+                     {**env, "PYTHONPATH": str(tmp_path / "vendored")})
+    assert fourth.returncode == 0, fourth.stderr
+    hits4, misses4, stress4 = fourth.stdout.split()
+    assert int(misses4) == 0 and int(hits4) > 0  # served from the copy's cache
+    assert stress4 == stress1
