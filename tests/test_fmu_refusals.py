@@ -214,8 +214,8 @@ def _tampered(gouge: host.LoadedSlave, change) -> bytes:
 
 @pytest.mark.parametrize(
     ("change", "named"),
-    [(lambda d: d["model"]["layer"].update(y=d["model"]["layer"]["y"][:-1]), "entries"),
-     (lambda d: d["model"]["layer"]["y"].__setitem__(0, float("nan")), "not finite"),
+    [(lambda d: d["model"]["layer"].update(x=d["model"]["layer"]["x"][:-1]), "entries"),
+     (lambda d: d["model"]["layer"]["x"].__setitem__(0, float("nan")), "not finite"),
      (lambda d: d["model"]["params"].update(pressure=-1.0), "'pressure'"),
      (lambda d: d.update(phase="flying"), "flying"),
      (lambda d: d.update(time="soon"), "'soon'"),
