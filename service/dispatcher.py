@@ -13,16 +13,30 @@ import queue
 import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from .runner import is_complete
 from .settings import Settings
-from .store import Store
+from .store import RunRecord, Store
 
 log = logging.getLogger("service.dispatcher")
 
 POLL_S = 0.02
 #: Seconds between looks at the queue when nothing woke the dispatcher.
 QUEUE_LOOK_S = 0.5
+
+
+def job_of(rec: RunRecord, out_dir: Path, settings: Settings) -> dict:
+    """The plain dict a worker gets for one run (see :mod:`service.runner`)."""
+    return {
+        "id": rec.id,
+        "scenario": rec.scenario,
+        "preset": rec.preset,
+        "parameters": rec.params,
+        "run": rec.run,
+        "out_dir": str(out_dir),
+        "stub_delay_s": settings.stub_delay_s,
+    }
 
 
 @dataclass
@@ -100,14 +114,7 @@ class Dispatcher:
                 continue
             if not self.store.claim(rec.id):
                 continue
-            job = {
-                "id": rec.id,
-                "scenario": rec.scenario,
-                "preset": rec.preset,
-                "parameters": rec.params,
-                "out_dir": str(out_dir),
-                "stub_delay_s": self.settings.stub_delay_s,
-            }
+            job = job_of(rec, out_dir, self.settings)
             self._running[rec.id] = time.monotonic()
             self.pool.start(job)
 

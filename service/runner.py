@@ -2,8 +2,9 @@
 
 Both runners are importable module-level functions so spawned worker
 processes (and Dask workers) can find them.  A job is a plain dict:
-``id``, ``scenario``, ``preset``, ``parameters`` (resolved), ``out_dir`` and,
-for the stub, ``stub_delay_s``.
+``id``, ``scenario``, ``preset``, ``parameters`` (resolved), ``run`` (the dict
+form of the run's :class:`stz_core.spec.ResolvedRun`), ``out_dir`` and, for the
+stub, ``stub_delay_s``.
 """
 
 from __future__ import annotations
@@ -22,13 +23,18 @@ COMPUTE_SHARE = 0.9
 
 
 def compute(job: dict, progress: Progress | None = None):
-    """The model alone: resolve the loading and integrate (no I/O)."""
+    """The model alone (no I/O), from the job's resolved run (``job["run"]``, the
+    dict form of a :class:`stz_core.spec.ResolvedRun`): nothing is resolved again.
+    A job without it (a record stored before it was kept) is resolved here from
+    its scenario, preset and parameters."""
     from stz_core.run import run
-    from stz_core.scenarios import get
+    from stz_core.spec import ResolvedRun, RunSpec
 
-    params = job["parameters"]
-    loading = get(job["scenario"]).loading(params) if job.get("scenario") else None
-    return run(params, loading, progress=progress)
+    if job.get("run") is not None:
+        resolved = ResolvedRun.from_dict(job["run"])
+    else:
+        resolved = RunSpec(job.get("scenario"), job.get("preset"), job["parameters"]).resolve()
+    return run(resolved, progress=progress)
 
 
 def write(job: dict, result) -> dict:

@@ -38,7 +38,8 @@ CREATE TABLE IF NOT EXISTS runs (
     error TEXT,
     attempts INTEGER NOT NULL DEFAULT 0,
     resumed INTEGER NOT NULL DEFAULT 0,
-    diagnostics TEXT
+    diagnostics TEXT,
+    run TEXT
 );
 CREATE INDEX IF NOT EXISTS runs_key ON runs (key);
 CREATE INDEX IF NOT EXISTS runs_status ON runs (status, seq);
@@ -70,6 +71,9 @@ class RunRecord:
     attempts: int
     resumed: bool
     diagnostics: dict | None
+    #: The dict form of the run's :class:`stz_core.spec.ResolvedRun` (what the worker
+    #: computes); None for records written before it was kept.
+    run: dict | None = None
 
 
 def json_finite(value: object) -> object:
@@ -88,6 +92,7 @@ def _record(row: sqlite3.Row, progress: float | None = None) -> RunRecord:
     d["request"] = json.loads(d["request"])
     d["params"] = json.loads(d["params"])
     d["diagnostics"] = json.loads(d["diagnostics"]) if d["diagnostics"] else None
+    d["run"] = json.loads(d["run"]) if d.get("run") else None
     d["resumed"] = bool(d["resumed"])
     if progress is not None and d["status"] == "running":
         d["progress"] = progress
@@ -109,6 +114,9 @@ class Store:
         self.public_cache: OrderedDict[str, bytes] = OrderedDict()
         with self._write_lock:
             self._conn().executescript(SCHEMA)
+            columns = {r["name"] for r in self._conn().execute("PRAGMA table_info(runs)")}
+            if "run" not in columns:  # a database written before the resolved run was kept
+                self._conn().execute("ALTER TABLE runs ADD COLUMN run TEXT")
 
     def _conn(self) -> sqlite3.Connection:
         conn = getattr(self._local, "conn", None)
@@ -206,11 +214,12 @@ class Store:
         request: Mapping,
         params: Mapping,
         code_version: str,
+        run: Mapping | None = None,
     ) -> RunRecord:
         with self._tx() as c:
             c.execute(
                 "INSERT INTO runs (id, key, status, scenario, preset, request, params, code_version, "
-                "created_at) VALUES (?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
+                "created_at, run) VALUES (?, ?, 'queued', ?, ?, ?, ?, ?, ?, ?)",
                 (
                     run_id,
                     key,
@@ -220,6 +229,7 @@ class Store:
                     json.dumps(params),
                     code_version,
                     time.time(),
+                    None if run is None else json.dumps(run),
                 ),
             )
         rec = self.get(run_id)

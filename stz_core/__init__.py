@@ -1,7 +1,7 @@
 """Kothari-Elbanna STZ model of a sheared granular gouge layer.
 
 The public names: the parameter registry, the steppable layer, runs,
-steady states, scenarios and sweeps.
+steady states, scenarios, run specifications and sweeps.
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -16,6 +16,7 @@ from .loading import LoadingHistory, Schedule, VibrationEpisode
 from .registry import PRESETS, REGISTRY, Parameter, ParameterError, resolve
 from .run import RunResult, run
 from .scenarios import SCENARIOS, Scenario
+from .spec import ResolvedRun, RunSpec
 
 __all__ = [
     "PRESETS",
@@ -27,7 +28,9 @@ __all__ = [
     "LoadingHistory",
     "Parameter",
     "ParameterError",
+    "ResolvedRun",
     "RunResult",
+    "RunSpec",
     "Scenario",
     "Schedule",
     "SolverError",

@@ -109,17 +109,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .io import write_run
     from .results import RUN, check_output, check_run_size
     from .run import run
-    from .scenarios import get
+    from .spec import RunSpec
 
-    sc = get(args.name)
-    params = sc.params(args.preset, parse_assignments(args.sets))
     episodes = tuple(parse_episode(e) for e in args.episode)
-    loading = sc.loading(params, episodes)
-    check_run_size(params)
+    resolved = RunSpec(args.name, args.preset, parse_assignments(args.sets), episodes).resolve()
+    check_run_size(resolved.params)
     check_output(args.out, RUN)
     update, close = _progress_bar(args.quiet, args.name)
     try:
-        result = run(params, loading, progress=update)
+        result = run(resolved, progress=update)
     finally:
         close()
     write_run(result, args.out, scenario=args.name, preset=args.preset)

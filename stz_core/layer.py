@@ -98,8 +98,16 @@ class GougeLayer:
     :func:`stz_core.run.run` drives the same integrator through loading schedules.
     """
 
-    def __init__(self, params: Mapping[str, object] | None = None) -> None:
-        self.params = resolve(base=params) if params is not None else resolve()
+    def __init__(self, params: Mapping[str, object] | None = None, *, resolved: bool = False) -> None:
+        """``params`` are resolved against the registry, unless ``resolved`` says
+        they already are a full validated set (from :func:`stz_core.registry.resolve`
+        or a :class:`stz_core.spec.ResolvedRun`), which is then used as given."""
+        if resolved:
+            if params is None:
+                raise ValueError("resolved=True needs the resolved parameters")
+            self.params = dict(params)
+        else:
+            self.params = resolve(base=params) if params is not None else resolve()
         p = self.params
         self.model = mdl.Model.from_params(p)
         self.constants = self.model.constants

@@ -128,6 +128,14 @@ class LoadingHistory:
         return inputs
 
 
+def history(strain_rate: float, rho: float, episodes: Sequence[VibrationEpisode] = ()) -> LoadingHistory:
+    """The loading of a run: a constant ``strain_rate``, and ``rho`` as background
+    with the vibration ``episodes`` on top (constant without episodes)."""
+    if not episodes:
+        return LoadingHistory.constant(strain_rate, rho)
+    return LoadingHistory.with_episodes(Schedule.constant(strain_rate), rho, episodes)
+
+
 def strain_at_time(rate: Schedule, t: float, *, accumulated: bool = False) -> float:
     """Imposed strain at time t: the exact integral of the piecewise-linear rate
     from 0, knot interval by knot interval (a repeated knot time is a step).

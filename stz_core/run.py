@@ -21,6 +21,7 @@ from .integrators import LinearInputs
 from .layer import GougeLayer, LayerState, WorkCounters
 from .loading import LoadingHistory, time_at_strain
 from .registry import resolve
+from .spec import ResolvedRun
 
 Progress = Callable[[float], None]
 
@@ -61,19 +62,28 @@ def output_times(loading: LoadingHistory, strain_end: float, interval: float) ->
 
 
 def run(
-    params: Mapping[str, object] | None = None,
+    params: ResolvedRun | Mapping[str, object] | None = None,
     loading: LoadingHistory | None = None,
     progress: Progress | None = None,
 ) -> RunResult:
     """Run the layer from its initial state to ``strain_end``.
 
-    ``params`` are resolved against the registry; ``loading`` defaults to the
-    constant ``strain_rate`` and ``rho`` of the parameters.  ``progress`` is
-    called with the completed fraction; an exception it raises stops the run.
+    Given a :class:`~stz_core.spec.ResolvedRun` (``run(spec.resolve())``), its
+    parameters and loading are used as they are (``loading`` must then be
+    None).  Otherwise ``params`` are resolved against the registry once and
+    ``loading`` defaults to the constant ``strain_rate`` and ``rho`` of the
+    parameters.  ``progress`` is called with the completed fraction; an
+    exception it raises stops the run.
     """
     t_start = _time.perf_counter()
-    p = resolve(base=params) if params is not None else resolve()
-    layer = GougeLayer(p)
+    if isinstance(params, ResolvedRun):
+        if loading is not None:
+            raise TypeError("run(resolved) takes its loading from the resolved run; pass no loading")
+        p = dict(params.params)
+        loading = params.loading
+    else:
+        p = resolve(base=params) if params is not None else resolve()
+    layer = GougeLayer(p, resolved=True)
     if loading is None:
         loading = LoadingHistory.constant(float(p["strain_rate"]), float(p["rho"]))
     t_out = output_times(loading, float(p["strain_end"]), float(p["output_interval"]))

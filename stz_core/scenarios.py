@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from .loading import LoadingHistory, Schedule, VibrationEpisode
+from .loading import LoadingHistory, VibrationEpisode, history
 from .registry import lookup, resolve
 
 #: Imposed strain of the Fig. 3/4 runs: the text follows them to strain 7.
@@ -56,10 +56,7 @@ class Scenario:
         optional further vibration episodes (they must not overlap its own)."""
         rate = float(params["strain_rate"])  # type: ignore[arg-type]
         rho = float(params["rho"])  # type: ignore[arg-type]
-        episodes = self.episodes + tuple(extra_episodes)
-        if not episodes:
-            return LoadingHistory.constant(rate, rho)
-        return LoadingHistory.with_episodes(Schedule.constant(rate), rho, episodes)
+        return history(rate, rho, self.episodes + tuple(extra_episodes))
 
 
 def _fig3_scenarios() -> list[Scenario]:

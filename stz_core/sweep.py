@@ -15,7 +15,7 @@ from . import results
 from .io import write_csv, write_run
 from .registry import ParameterError, parameter
 from .run import RunResult, run
-from .scenarios import get as get_scenario
+from .spec import ResolvedRun, RunSpec
 
 
 @dataclass(frozen=True)
@@ -51,12 +51,22 @@ def expand(grids: Mapping[str, Sequence[float | int | str]]) -> list[SweepPoint]
     return [SweepPoint(i, dict(zip(names, c, strict=True))) for i, c in enumerate(combos)]
 
 
-def compute_point(scenario: str, preset: str | None, overrides: Mapping[str, object]) -> RunResult:
-    """Run one point.  Pure computation, no I/O: the result travels back to the
-    caller, so workers need not share a filesystem with it."""
-    sc = get_scenario(scenario)
-    params = sc.params(preset, overrides)
-    return run(params, sc.loading(params))
+def compute_point(
+    resolved: Mapping[str, object] | str,
+    preset: str | None = None,
+    overrides: Mapping[str, object] | None = None,
+) -> RunResult:
+    """Run one point given in the dict form of a :class:`~stz_core.spec.ResolvedRun`
+    (what travels to the workers; nothing is resolved again).  Pure computation,
+    no I/O: the result travels back to the caller, so workers need not share a
+    filesystem with it.
+
+    The former call ``compute_point(scenario, preset, overrides)`` still works
+    and resolves once, here, through :class:`~stz_core.spec.RunSpec`.
+    """
+    if isinstance(resolved, str):
+        return run(RunSpec(resolved, preset, overrides or {}).resolve())
+    return run(ResolvedRun.from_dict(resolved))
 
 
 def index_row(result: RunResult) -> dict[str, object]:
@@ -88,16 +98,16 @@ def sweep(
     on_done: Callable[[int, int], None] | None = None,
 ) -> Path:
     """Run every point of the grid product and write ``out_dir`` (atomically):
-    ``point-NNNN/`` folders and ``index.csv``.  Every point's parameters are
-    validated before any work starts."""
-    sc = get_scenario(scenario)
+    ``point-NNNN/`` folders and ``index.csv``.  Every point is resolved once,
+    here, before any work starts; the workers get the resolved dict form."""
     points = expand(grids)
     base = dict(overrides or {})
-    for pt in points:
-        results.check_run_size(sc.params(preset, {**base, **pt.overrides}))
+    resolved = [RunSpec(scenario, preset, {**base, **pt.overrides}).resolve() for pt in points]
+    for r in resolved:
+        results.check_run_size(r.params)
     names = list(grids)
     with results.result_folder(Path(out_dir), results.SWEEP) as tmp:
-        args = [(scenario, preset, {**base, **pt.overrides}) for pt in points]
+        args = [(r.to_dict(),) for r in resolved]
         rows: dict[int, dict[str, object]] = {}
 
         def store(i: int, result: RunResult) -> None:

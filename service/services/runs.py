@@ -8,11 +8,12 @@ import math
 import re
 import threading
 import uuid
-from dataclasses import asdict
+from collections.abc import Mapping
 from pathlib import Path
 
-from stz_core.registry import REGISTRY, ParameterError, resolve
-from stz_core.scenarios import get as get_scenario
+from stz_core.registry import REGISTRY, ParameterError
+from stz_core.run import output_times
+from stz_core.spec import ResolvedRun, RunSpec
 
 from ..dispatcher import Dispatcher
 from ..schemas.parameters import overrides_dict
@@ -31,20 +32,19 @@ def _fields_of(message: str) -> list[str]:
     return [n for n in re.findall(r"'([A-Za-z_0-9]+)'", message) if n in REGISTRY]
 
 
-def resolve_request(*, request: RunCreate, settings: Settings) -> tuple[dict, list[dict]]:
-    """The full parameter set and the vibration episodes of a request, checked
-    against the registry and the service limits."""
-    overrides = overrides_dict(request.parameters)
+def resolve_request(*, request: RunCreate, settings: Settings) -> ResolvedRun:
+    """The request as a run specification, resolved once (parameters, episodes
+    and loading), checked against the registry and the service limits."""
+    spec = RunSpec(request.scenario, request.preset, overrides_dict(request.parameters))
     try:
-        if request.scenario is not None:
-            sc = get_scenario(request.scenario)
-            params = sc.params(request.preset, overrides)
-            episodes = [asdict(e) for e in sc.episodes]
-        else:
-            params = resolve(request.preset, overrides)
-            episodes = []
+        resolved = spec.resolve()
     except ParameterError as exc:
-        raise InvalidRequestError(str(exc), [f"parameters.{n}" for n in _fields_of(str(exc))]) from None
+        msg = str(exc)
+        # a message that quotes no parameter comes from building the loading history
+        # (unknown scenarios and presets are refused by the schema): the rate never gets there
+        fields = _fields_of(msg) or ["strain_rate"]
+        raise InvalidRequestError(msg, [f"parameters.{n}" for n in fields]) from None
+    params = resolved.params
     limits = (
         ("n_cells", settings.max_n_cells),
         ("strain_end", settings.max_strain_end),
@@ -63,22 +63,19 @@ def resolve_request(*, request: RunCreate, settings: Settings) -> tuple[dict, li
             ["parameters.output_interval"],
         )
     try:  # the loading must reach strain_end (a zero strain rate never does)
-        from stz_core.loading import LoadingHistory
-        from stz_core.run import output_times
-
-        if request.scenario is not None:
-            loading = get_scenario(request.scenario).loading(params)
-        else:
-            loading = LoadingHistory.constant(float(params["strain_rate"]), float(params["rho"]))
-        output_times(loading, float(params["strain_end"]), float(params["output_interval"]))
+        output_times(resolved.loading, float(params["strain_end"]), float(params["output_interval"]))
     except ParameterError as exc:
         raise InvalidRequestError(str(exc), ["parameters.strain_rate"]) from None
-    return params, episodes
+    return resolved
 
 
-def request_key(*, params: dict, episodes: list[dict], version: str) -> str:
-    """What makes two requests the same computation."""
-    blob = json.dumps({"parameters": params, "episodes": episodes, "code_version": version}, sort_keys=True)
+def request_key(*, resolved: Mapping[str, object], version: str) -> str:
+    """What makes two requests the same computation: the resolved parameters and
+    vibration episodes (of the dict form of a ResolvedRun) and the code version."""
+    blob = json.dumps(
+        {"parameters": resolved["parameters"], "episodes": resolved["episodes"], "code_version": version},
+        sort_keys=True,
+    )
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -94,9 +91,9 @@ def submit_run(
 ) -> tuple[RunRecord, bool]:
     """Queue a run, or return the existing run of an identical request.
     Returns the record and whether it was created now."""
-    params, episodes = resolve_request(request=request, settings=settings)
+    resolved = resolve_request(request=request, settings=settings).to_dict()
     version = code_version()
-    key = request_key(params=params, episodes=episodes, version=version)
+    key = request_key(resolved=resolved, version=version)
     with _submit_lock:
         existing = store.find_reusable(key)
         if existing is not None:
@@ -113,8 +110,9 @@ def submit_run(
             scenario=request.scenario,
             preset=request.preset,
             request=request.model_dump(mode="json", exclude_unset=True),
-            params=params,
+            params=resolved["parameters"],
             code_version=version,
+            run=resolved,
         )
     dispatcher.wake()
     return rec, True
