@@ -18,6 +18,7 @@ from typing import Any
 
 from . import registry
 from .loading import LoadingHistory, Schedule, VibrationEpisode, history
+from .scenarios import get as get_scenario
 
 __all__ = ["ResolvedRun", "RunSpec"]
 
@@ -76,9 +77,7 @@ class RunSpec:
         base: Mapping[str, object] | None = None
         own: tuple[VibrationEpisode, ...] = ()
         if self.scenario is not None:
-            from .scenarios import get
-
-            sc = get(self.scenario)
+            sc = get_scenario(self.scenario)
             base, own = sc.settings, sc.episodes
         params = registry.resolve(self.preset, self.overrides, base=base)
         episodes = own + self.episodes

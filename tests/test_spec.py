@@ -203,3 +203,31 @@ def test_bad_specifications_are_refused_by_name():
     resolved = RunSpec(None, None, {"n_cells": 5, "strain_end": 0.01}).resolve()
     with pytest.raises(TypeError, match="pass no loading"):
         run(resolved, resolved.loading)
+
+
+@pytest.mark.parametrize("scenario", [None, "iv-medium-short"])
+def test_a_loading_that_never_reaches_strain_end_is_refused_on_strain_rate(tmp_path, scenario):
+    pytest.importorskip("fastapi")
+    from service.schemas.runs import RunCreate
+    from service.services.errors import InvalidRequestError
+    from service.services.runs import resolve_request
+    from service.settings import Settings
+
+    request = RunCreate.model_validate({"scenario": scenario, "parameters": {"strain_rate": 0.0}})
+    with pytest.raises(InvalidRequestError, match="never reaches") as info:
+        resolve_request(request=request, settings=Settings(data_dir=tmp_path))
+    assert info.value.fields == ["parameters.strain_rate"]
+
+
+def test_the_service_key_is_the_resolved_parameters_and_episodes(tmp_path):
+    pytest.importorskip("fastapi")
+    from service.services.runs import request_key
+
+    iv = RunSpec("iv-medium-short", None, {"n_cells": 16}).resolve()
+    same_values = RunSpec(None, None, {**iv.params}).resolve()  # the same parameters, no episode
+    assert same_values.params == iv.params
+    key = request_key(resolved=_json(iv.to_dict()), version="v")
+    explicit = RunSpec("iv-medium-short", "table1", {"n_cells": 16}).resolve()  # the default preset named
+    assert key == request_key(resolved=explicit.to_dict(), version="v")
+    assert key != request_key(resolved=same_values.to_dict(), version="v")
+    assert key != request_key(resolved=iv.to_dict(), version="w")
