@@ -70,7 +70,7 @@ class StzGouge(FmuShell):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self._layer = layer_module.GougeLayer(registry.resolve())
+        self._layer = layer_module.GougeLayer(registry.resolve(), resolved=True)
         self._out = self._layer.outputs()
         self.add_string_parameter(
             "preset",
@@ -98,7 +98,7 @@ class StzGouge(FmuShell):
     def initialize_model(self) -> None:
         """Build the layer from the parameters (refused by the registry's checks)."""
         params = self.resolved_parameters()
-        self._layer = layer_module.GougeLayer(params)
+        self._layer = layer_module.GougeLayer(params, resolved=True)
         self._values = {k: (v if k == "preset" else params[k]) for k, v in self._values.items()}
         self._out = self._layer.outputs()
 
@@ -131,7 +131,10 @@ class StzGouge(FmuShell):
             raise ValueError("the layer state has values that are not finite")
         if saved.next_step is not None and not saved.next_step > 0.0:
             raise ValueError(f"the integrator's next step {saved.next_step!r} s is not positive")
-        layer = self._layer if resolved == dict(self._layer.params) else layer_module.GougeLayer(resolved)
+        if resolved == dict(self._layer.params):
+            layer = self._layer
+        else:
+            layer = layer_module.GougeLayer(resolved, resolved=True)
         if saved.y.shape != (layer.n + 3,):
             raise ValueError(f"the layer state has {saved.y.size} entries; a grid of "
                              f"{layer.n} cells needs {layer.n + 3}")
