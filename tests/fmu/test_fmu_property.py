@@ -1,6 +1,6 @@
 """Property test: random sequences of FMI calls (right and wrong order, good
 and bad values, unknown references, wrong types, state save, serialization and
-restore), each in a fresh process (tests/fmu_call_sequences.py), against an
+restore), each in a fresh process (tests/fmu/fmu_call_sequences.py), against an
 oracle written from the FMI 2.0 state machine.  The host process must exit
 normally every time and every call must have the outcome the oracle predicts."""
 
@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 RUNNER = Path(__file__).with_name("fmu_call_sequences.py")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _run(fmu_dir: Path, ranges: list[tuple[int, int]]) -> list[dict]:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from stz_core.registry import markdown_table
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_readme_parameter_table_is_the_registry():

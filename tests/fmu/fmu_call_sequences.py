@@ -1,6 +1,6 @@
 """Random sequences of FMI 2.0 calls against the FMUs, each in a fresh process.
 
-    python tests/fmu_call_sequences.py FMU_DIR FIRST_SEED COUNT
+    python tests/fmu/fmu_call_sequences.py FMU_DIR FIRST_SEED COUNT
 
 For each seed a child process is forked from this script (which has imported
 fmpy, numpy and scipy and extracted the FMUs once, but never loaded an FMU, so

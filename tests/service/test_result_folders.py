@@ -19,7 +19,7 @@ import pytest
 
 from stz_core import results
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize(

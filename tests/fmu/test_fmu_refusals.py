@@ -22,7 +22,7 @@ from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
 from fmu import host
 from stz_core.registry import resolve
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 N_CELLS = 20
 DT = 1e-4
 

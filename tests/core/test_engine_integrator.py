@@ -21,7 +21,7 @@ from stz_core.registry import resolve
 from stz_core.run import run
 from stz_core.scenarios import get
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("name", ["r100-frictional-unvibrated", "r10-frictionless-vibrated"])

@@ -12,7 +12,7 @@ from reports import claims
 from reports.build import REPORT_PRESETS
 from stz_core.registry import PRESET_REASONS
 
-ROOT = Path(__file__).resolve().parents[1] / "reports"
+ROOT = Path(__file__).resolve().parents[2] / "reports"
 
 
 def test_committed_claims_table_has_the_current_claims_and_criteria() -> None:

@@ -19,7 +19,7 @@ from stz_core.cli import main
 
 TINY = ["--set", "n_cells=30", "--set", "strain_end=0.05", "--quiet"]
 SWEEP = ["r100-frictional-unvibrated", "--grid", "B=0.1,0.2", "--workers", "1", *TINY]
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _user_folder(d: Path) -> dict[str, bytes]:
