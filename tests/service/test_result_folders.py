@@ -32,7 +32,7 @@ def test_concurrent_identical_steady_requests_all_succeed(tmp_path, monkeypatch,
     temporary folder through the core's writer and the first one is kept."""
     pytest.importorskip("fastapi")
     from service.services import steady
-    from tests.service_fixtures import client
+    from service_fixtures import client
 
     if not shared:
         monkeypatch.setattr(steady, "_one_at_a_time", lambda name: contextlib.nullcontext())

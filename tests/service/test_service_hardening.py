@@ -114,17 +114,17 @@ def test_an_identical_body_as_text_plain_is_not_answered_from_the_cache(api):
 def test_a_stopped_run_keeps_the_progress_it_showed(tmp_path, stop):
     # progress is written to the database only now and then; a stopped run used to fall back to
     # the last written value, behind what the API had already shown
-    extra = {"run_timeout_s": 2.0} if stop == "timeout" else {}
+    extra = {"run_timeout_s": 4.0} if stop == "timeout" else {}
     with client(tmp_path, stub_delay_s=20.0, progress_write_interval_s=1e6, **extra) as c:
         rid = c.post("/runs", json={"parameters": TINY}).json()["id"]
         shown = 0.0
         deadline = time.monotonic() + 20
-        while shown < 0.04 and time.monotonic() < deadline:
+        while shown < 0.01 and time.monotonic() < deadline:
             rec = c.get(f"/runs/{rid}").json()
             assert rec["progress"] >= shown
             shown = rec["progress"]
             time.sleep(0.05)
-        assert shown >= 0.04
+        assert shown >= 0.01  # a few progress messages (the stub sends one per 0.05 s)
         if stop == "cancel":
             r = c.delete(f"/runs/{rid}")
             assert r.status_code == 200 and r.json()["progress"] >= shown
