@@ -44,7 +44,8 @@ def test_local_pool_sweep(tmp_path):
 
 
 def test_dask_sweep_on_a_local_cluster(tmp_path):
-    from distributed import LocalCluster
+    # the `dask` extra; .ci/run installs it, a core-only install reports this test as skipped
+    LocalCluster = pytest.importorskip("distributed").LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:

@@ -31,8 +31,9 @@ def test_concurrent_identical_steady_requests_all_succeed(tmp_path, monkeypatch,
     computation; with that switched off every request writes its own
     temporary folder through the core's writer and the first one is kept."""
     pytest.importorskip("fastapi")
-    from service.services import steady
     from service_fixtures import client
+
+    from service.services import steady
 
     if not shared:
         monkeypatch.setattr(steady, "_one_at_a_time", lambda name: contextlib.nullcontext())
