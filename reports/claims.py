@@ -23,6 +23,12 @@ from .runs import Evidence
 Measure = tuple[str, bool]
 
 
+class PremiseAbsentError(Exception):
+    """The claim presupposes a phenomenon (stick-slip) that this preset's runs
+    do not show: the claim is then not applicable (N/A), which counts as not
+    reproduced, never as a pass."""
+
+
 @dataclass(frozen=True)
 class Claim:
     """One claim of the paper and how this project tests it."""
@@ -40,7 +46,7 @@ class Verdict:
 
     key: str
     value: str
-    passed: bool | None  # None: could not be evaluated (the message says why)
+    passed: bool | None  # None: N/A, premise absent or not evaluable (the value says which)
 
 
 CLAIMS: list[Claim] = []
@@ -81,6 +87,46 @@ def _steady_at(ev: Evidence, case: str, rate: float) -> tuple[float, float]:
     return float(chi[i]), float(mu[i])
 
 
+def _events(ev: Evidence, name: str) -> list[float]:
+    return cr.stick_slip_events(*_s(ev, name))
+
+
+def _require_stick_slip(ev: Evidence, names: Sequence[str], *, any_of: bool = False) -> None:
+    """Raise :class:`PremiseAbsentError` unless the runs ``names`` (all of them, or
+    one of them with ``any_of``) show stick-slip (>= MIN_EVENTS events)."""
+    counts = {n: len(_events(ev, n)) for n in names}
+    has = [c >= cr.MIN_EVENTS for c in counts.values()]
+    if not (any(has) if any_of else all(has)):
+        listed = ", ".join(f"{n} {c}" for n, c in counts.items())
+        raise PremiseAbsentError(f"premise absent, no stick-slip (events: {listed})")
+
+
+def _confirmed_stick_slip(ev: Evidence, name: str) -> Measure:
+    """Stick-slip in run ``name`` that is periodic and converged: the event
+    count and mean drop agree at twice the grid and at the tight tolerance."""
+    e, s = _s(ev, name)
+    base = cr.stick_slip_events(e, s)
+    cv = cr.recurrence_cv(e, s)
+    mean = float(np.mean(base)) / float(np.max(s)) if base else 0.0
+    parts = [f"{len(base)} events at {ev.resolution.n_cells} cells (mean drop {mean:.3f} of the peak, "
+             f"recurrence CV {cv:.2f}, {cr.margin(cv, cr.PERIODIC_CV)})"]
+    ok = len(base) >= cr.MIN_EVENTS and bool(cv < cr.PERIODIC_CV)
+    checks = []
+    n2 = ev.resolution.convergence_cells[2]
+    if n2 != ev.resolution.n_cells and (name, n2) in ev.convergence:
+        checks.append((f"{n2} cells", ev.convergence[(name, n2)]))
+    if name in ev.tolerance:
+        checks.append((f"rtol {cr.TIGHT_RTOL:g}", ev.tolerance[name]))
+    if not checks:
+        parts.append("convergence not checked")
+    for label, r in checks:
+        other = cr.stick_slip_events(r.series["strain"], r.series["shear_stress"])
+        agree, dn, dm = cr.events_agree(base, other)
+        parts.append(f"{label}: {len(other)} events (count off {dn:.0%}, mean drop off {dm:.0%})")
+        ok = ok and agree
+    return "; ".join(parts), ok
+
+
 def _episode_end(duration: str) -> float:
     return IV_START_STRAIN + IV_DURATIONS[duration]
 
@@ -96,6 +142,10 @@ def _fmt(values: Sequence[float], spec: str = ".3g") -> str:
 
 
 REF_IV = "r100-frictional-unvibrated"
+STICK_SLIP = ("r10-frictional-unvibrated", "r100-frictional-unvibrated")
+#: The premise of the intermittent-vibration claims: the paper applies the
+#: episodes "after the onset of stick-slip cycles" (IV.D).
+PREMISE_IV = "Premise: the reference run r100-frictional-unvibrated shows stick-slip (else N/A). "
 #: "Localizes to some degree": 1.5 times the uniform-flow fraction.
 SOME_BAND = 0.15
 DURATIONS = tuple(IV_DURATIONS)
@@ -116,11 +166,19 @@ def _s1(ev: Evidence) -> Measure:
 
 @claim("S2", "IV.A", "Vibration compacts the layer at low rates, pushing the compactivity close to "
        "chi_tilde.",
-       "|chi_ss(vibrated, 0.1/s) - chi_tilde| below 0.01 for both friction cases.")
+       "For both friction cases at 0.1/s: |chi_ss(vibrated) - chi_tilde| below 0.01, and "
+       "chi_ss(vibrated) below chi_ss(unvibrated) (the paper's 'causing compaction': closer to "
+       "chi_tilde than without vibration).")
 def _s2(ev: Evidence) -> Measure:
     chi_tilde = float(ev.steady_parameters["chi_tilde"])  # type: ignore[arg-type]
-    gaps = [abs(_steady_at(ev, f"{f}-vibrated", 0.1)[0] - chi_tilde) for f in ("frictionless", "frictional")]
-    return f"|chi_ss - chi_tilde| {_fmt(gaps)}", max(gaps) < 0.01
+    gaps, lower = [], []
+    for f in ("frictionless", "frictional"):
+        v = _steady_at(ev, f"{f}-vibrated", 0.1)[0]
+        u = _steady_at(ev, f"{f}-unvibrated", 0.1)[0]
+        gaps.append(abs(v - chi_tilde))
+        lower.append(u - v)
+    return (f"|chi_ss - chi_tilde| {_fmt(gaps)} ({cr.margin(max(gaps), 0.01)}); compaction by vibration "
+            f"{_fmt(lower)}", max(gaps) < 0.01 and min(lower) > 0.0)
 
 
 @claim("S3", "IV.A", "The effect of vibration decreases as the strain rate increases at constant "
@@ -158,11 +216,14 @@ def _s5(ev: Evidence) -> Measure:
 
 @claim("S6", "IV.A", "At low strain rates frictional dissipation compacts the layer: a slightly lower "
        "steady compactivity than without friction.",
-       "chi_ss(frictional, unvibrated) < chi_ss(frictionless, unvibrated) at 1/s.")
+       "At 1/s, chi_ss(frictional, unvibrated) is lower than chi_ss(frictionless, unvibrated) by "
+       "between 0.1% (more than numerical noise) and 10% ('slightly') of the latter.")
 def _s6(ev: Evidence) -> Measure:
     a = _steady_at(ev, "frictional-unvibrated", 1.0)[0]
     b = _steady_at(ev, "frictionless-unvibrated", 1.0)[0]
-    return f"chi_ss {a:.4f} vs {b:.4f}", a < b
+    d = (b - a) / b
+    return (f"chi_ss {a:.4f} vs {b:.4f}: lower by {100 * d:.2f}% (range 0.1-10%)",
+            bool(1e-3 <= d <= 0.1))
 
 
 @claim("S7", "IV.A", "At large strain rates all four systems converge to a rate-strengthening "
@@ -190,36 +251,43 @@ def _s7(ev: Evidence) -> Measure:
        "over the last 20% of strain).")
 def _d1(ev: Evidence) -> Measure:
     x = cr.softening(*_s(ev, "r10-frictionless-unvibrated"))
-    return f"softening {x:.3f}", x >= 0.05
+    return f"softening {x:.3f} ({cr.margin(x, 0.05, below=False)})", x >= 0.05
 
 
 @claim("D2", "IV.B", "At 10/s friction makes stick-slip apparent; the pattern is periodic.",
        "r10-frictional-unvibrated has at least 3 stress drops after the first, each above 0.5% of "
-       "the peak stress.")
+       "the peak stress; periodic (coefficient of variation of the strain intervals between events "
+       "below 0.5); converged (at twice the grid and at rtol 1e-8 the event count within 20% and the "
+       "mean drop within 10% of the main run's).")
 def _d2(ev: Evidence) -> Measure:
-    n = len(cr.stick_slip_events(*_s(ev, "r10-frictional-unvibrated")))
-    return f"{n} events", n >= cr.MIN_EVENTS
+    return _confirmed_stick_slip(ev, "r10-frictional-unvibrated")
 
 
 @claim("D3", "IV.B", "At 100/s the frictional unvibrated layer shows stick-slip cycles.",
        "r100-frictional-unvibrated has at least 3 stress drops after the first, each above 0.5% of "
-       "the peak stress.")
+       "the peak stress; periodic (coefficient of variation of the strain intervals between events "
+       "below 0.5); converged (at twice the grid and at rtol 1e-8 the event count within 20% and the "
+       "mean drop within 10% of the main run's).")
 def _d3(ev: Evidence) -> Measure:
-    n = len(cr.stick_slip_events(*_s(ev, "r100-frictional-unvibrated")))
-    return f"{n} events", n >= cr.MIN_EVENTS
+    return _confirmed_stick_slip(ev, "r100-frictional-unvibrated")
 
 
 @claim("D4", "IV.B, V", "Stick-slip occurs only in systems with frictional grains.",
-       "Each of the six frictionless runs (10, 100, 1000/s, with and without vibration) has fewer "
-       "than 3 stress drops after the first (no stick-slip).")
+       "Premise: a frictional unvibrated run at 10 or 100/s shows stick-slip (else N/A). Each of "
+       "the six frictionless runs (10, 100, 1000/s, with and without vibration) has fewer than 3 "
+       "stress drops after the first (no stick-slip).")
 def _d4(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, STICK_SLIP, any_of=True)
     counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if "frictionless" in n]
     return f"events {counts}", max(counts) < cr.MIN_EVENTS
 
 
 @claim("D5", "IV.B", "At 1000/s no stick-slip occurs, even with friction.",
-       "Each of the four 1000/s runs has fewer than 3 stress drops after the first.")
+       "Premise: a frictional unvibrated run at 10 or 100/s shows stick-slip (else N/A; 'no "
+       "stick-slip even with friction' contrasts with the lower rates). Each of the four 1000/s "
+       "runs has fewer than 3 stress drops after the first.")
 def _d5(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, STICK_SLIP, any_of=True)
     counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if n.startswith("r1000-")]
     return f"events {counts}", max(counts) < cr.MIN_EVENTS
 
@@ -230,7 +298,7 @@ def _d5(ev: Evidence) -> Measure:
 def _d6(ev: Evidence) -> Measure:
     finals = [cr.tail_mean(*_s(ev, n)) for n in ev.runs if n.startswith("r1000-")]
     x = cr.relative_spread(finals)
-    return f"spread {x:.3f}", x < 0.1
+    return f"spread {x:.3f} ({cr.margin(x, 0.1)})", x < 0.1
 
 
 @claim("D7", "IV.B", "At 10/s vibration lowers the peak stress and the steady flow stress.",
@@ -251,22 +319,23 @@ def _d7(ev: Evidence) -> Measure:
 
 @claim("D8", "IV.B", "At 100/s vibration makes stick-slip of the frictional layer die out after a "
        "few short-lived cycles: sliding becomes stable.",
-       "r100-frictional-vibrated has no stress drop (after the first) in the second half of the "
-       "imposed strain.")
+       "Premise: r100-frictional-unvibrated shows stick-slip (else N/A: there is nothing for "
+       "vibration to suppress). r100-frictional-vibrated has no stress drop (after the first) in "
+       "the second half of the imposed strain.")
 def _d8(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, ("r100-frictional-unvibrated",))
     e, s = _s(ev, "r100-frictional-vibrated")
     n = len(cr.stick_slip_events(e, s, start=0.5 * float(e[-1])))
     return f"{n} late events", n == 0
 
 
 @claim("D9", "IV.B", "At 100/s the stick-slip stress drops are smaller than at 10/s.",
-       "Both r10- and r100-frictional-unvibrated show stick-slip (>= 3 events) and the mean event "
-       "size at 100/s is below that at 10/s.")
+       "Premise: both r10- and r100-frictional-unvibrated show stick-slip (>= 3 events; else "
+       "N/A). The mean event size at 100/s is below that at 10/s.")
 def _d9(ev: Evidence) -> Measure:
-    a = cr.stick_slip_events(*_s(ev, "r10-frictional-unvibrated"))
-    b = cr.stick_slip_events(*_s(ev, "r100-frictional-unvibrated"))
-    if len(a) < cr.MIN_EVENTS or len(b) < cr.MIN_EVENTS:
-        return f"not measurable: {len(a)} and {len(b)} events", False
+    _require_stick_slip(ev, STICK_SLIP)
+    a = _events(ev, "r10-frictional-unvibrated")
+    b = _events(ev, "r100-frictional-unvibrated")
     ma, mb = float(np.mean(a)) / 1e6, float(np.mean(b)) / 1e6
     return f"mean drop {ma:.3g} MPa at 10/s, {mb:.3g} MPa at 100/s", mb < ma
 
@@ -284,10 +353,14 @@ def _b1(ev: Evidence) -> Measure:
 
 
 @claim("B2", "IV.C, V", "At 10/s vibration prevents the shear band: the strain does not localize.",
-       "Localization fraction of both vibrated 10/s runs stays below 0.3 over the whole run.")
+       "Localization fraction of both vibrated 10/s runs stays below 0.3 over the whole run (no "
+       "band ever develops) and ends delocalized (final value below 0.2, the threshold of 'de-"
+       "localize' in V1 and I7).")
 def _b2(ev: Evidence) -> Measure:
     v = [float(np.max(_lf(ev, f"r10-{f}-vibrated")[1])) for f in ("frictionless", "frictional")]
-    return f"maxima {_fmt(v, '.2f')}", max(v) < cr.LOCALIZED
+    fin = [_tail_lf(ev, f"r10-{f}-vibrated") for f in ("frictionless", "frictional")]
+    return (f"maxima {_fmt(v, '.2f')} ({cr.margin(max(v), cr.LOCALIZED)}); final {_fmt(fin, '.2f')} "
+            f"({cr.margin(max(fin), cr.DELOCALIZED)})", max(v) < cr.LOCALIZED and max(fin) < cr.DELOCALIZED)
 
 
 @claim("B3", "IV.C", "At 10/s the frictionless band keeps an approximately constant width.",
@@ -338,12 +411,17 @@ def _b6(ev: Evidence) -> Measure:
 
 @claim("B7", "IV.C", "At 100/s the frictionless vibrated layer's initial localization spreads out: "
        "max - min compactivity is only 0.02 at strain 1.",
-       "max_y chi - min_y chi of r100-frictionless-vibrated at strain 1.0 at most 0.04.")
+       "An early band forms (localization fraction of r100-frictionless-vibrated reaches at least "
+       "0.3 for strains <= 1, as in V1) and it spreads out: max_y chi - min_y chi at strain 1.0 at "
+       "most 0.04.")
 def _b7(ev: Evidence) -> Measure:
     r = ev.runs["r100-frictionless-vibrated"]
-    i = int(np.argmin(np.abs(r.series["strain"] - 1.0)))
+    e = r.series["strain"]
+    early = float(np.max(r.series["localization_fraction"][e <= 1.0]))
+    i = int(np.argmin(np.abs(e - 1.0)))
     d = float(np.ptp(r.chi[i]))
-    return f"chi range {d:.3f}", d <= 0.04
+    return (f"early fraction {early:.2f} ({cr.margin(early, cr.LOCALIZED, below=False)}); chi range "
+            f"{d:.3f} ({cr.margin(d, 0.04)})", early >= cr.LOCALIZED and d <= 0.04)
 
 
 @claim("B8", "IV.B, IV.C", "At 1000/s vibration raises the compactivity outside the shear band.",
@@ -387,18 +465,22 @@ def _dev_from_ref(ev: Evidence, name: str) -> float:
 
 @claim("I1", "IV.D", "Low-intensity vibration (rho* = 5e-6) has very little effect on the shear "
        "response, whatever its duration.",
-       "For the three low-intensity runs, max |s - s_ref| / max s_ref below 0.05, with s_ref the "
+       PREMISE_IV
+       + "For the three low-intensity runs, max |s - s_ref| / max s_ref below 0.05, with s_ref the "
        "unperturbed r100-frictional-unvibrated run.")
 def _i1(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     d = [_dev_from_ref(ev, f"iv-low-{x}") for x in DURATIONS]
     return f"deviations {_fmt(d, '.3f')}", max(d) < 0.05
 
 
 @claim("I2", "IV.D", "Under low-intensity vibration the stick-slip pattern does not change during or "
        "after the episode.",
-       "The reference run has stick-slip (>= 3 events) and each low-intensity run has the same number "
+       PREMISE_IV
+       + "The reference run has stick-slip (>= 3 events) and each low-intensity run has the same number "
        "of events as the reference within max(1, 20%).")
 def _i2(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     nref = len(cr.stick_slip_events(*_s(ev, REF_IV)))
     n = [len(cr.stick_slip_events(*_s(ev, f"iv-low-{x}"))) for x in DURATIONS]
     ok = nref >= cr.MIN_EVENTS and all(abs(k - nref) <= max(1, 0.2 * nref) for k in n)
@@ -407,9 +489,11 @@ def _i2(ev: Evidence) -> Measure:
 
 @claim("I3", "IV.D", "Medium-intensity vibration (5e-4) leaves no lasting change: after it stops the "
        "original response is recovered, for all durations.",
-       "For the three medium-intensity runs, final stress within 5% and final localization fraction "
+       PREMISE_IV
+       + "For the three medium-intensity runs, final stress within 5% and final localization fraction "
        "within 0.1 of the reference run's.")
 def _i3(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     er, sr = _s(ev, REF_IV)
     ref_s, ref_lf = cr.tail_mean(er, sr), _tail_lf(ev, REF_IV)
     ds, dl = [], []
@@ -422,18 +506,22 @@ def _i3(ev: Evidence) -> Measure:
 
 @claim("I4", "IV.D", "After medium-intensity vibration of medium or long duration is removed, "
        "stick-slip continues.",
-       "iv-medium-medium and iv-medium-long each have >= 3 stress drops with peaks after the end of "
+       PREMISE_IV
+       + "iv-medium-medium and iv-medium-long each have >= 3 stress drops with peaks after the end of "
        "the episode, not counting the first (the reloading peak).")
 def _i4(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     n = [_post_events(ev, f"iv-medium-{x}", x) for x in ("medium", "long")]
     return f"post-episode events {n}", min(n) >= cr.MIN_EVENTS
 
 
 @claim("I5", "IV.D", "During medium-intensity vibration of medium duration the stress drop per slip "
        "event increases.",
-       "Mean stress-drop size during the episode of iv-medium-medium larger than the reference run's "
+       PREMISE_IV
+       + "Mean stress-drop size during the episode of iv-medium-medium larger than the reference run's "
        "in the same strain window (both with >= 1 event there).")
 def _i5(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     lo, hi = IV_START_STRAIN, _episode_end("medium")
     a = cr.stick_slip_events(*_s(ev, "iv-medium-medium"), start=lo, end=hi)
     b = cr.stick_slip_events(*_s(ev, REF_IV), start=lo, end=hi)
@@ -465,9 +553,11 @@ def _i7(ev: Evidence) -> Measure:
 
 @claim("I8", "IV.D, V", "Long high-intensity vibration brings a lasting change: the band does not "
        "return, stick-slip is eliminated, the original response is not recovered.",
-       "Reference run localized (final fraction >= 0.3); iv-high-long final fraction below 0.2 and "
+       PREMISE_IV
+       + "Reference run localized (final fraction >= 0.3); iv-high-long final fraction below 0.2 and "
        "fewer than 3 stress drops after the episode (not counting the reloading peak's).")
 def _i8(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     ref = _tail_lf(ev, REF_IV)
     lf = _tail_lf(ev, "iv-high-long")
     n = _post_events(ev, "iv-high-long", "long")
@@ -485,10 +575,12 @@ def _i9(ev: Evidence) -> Measure:
 
 @claim("I10", "IV.D, V", "After short high-intensity vibration stick-slip resumes once the layer has "
        "reloaded; the longer the vibration, the less likely stick-slip re-emerges.",
-       "iv-high-short has >= 3 stress drops after the episode (not counting the reloading peak's), "
+       PREMISE_IV
+       + "iv-high-short has >= 3 stress drops after the episode (not counting the reloading peak's), "
        "and the post-episode event counts do not increase from short to medium to long and are "
        "fewer for long than for short.")
 def _i10(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
     n = [_post_events(ev, f"iv-high-{x}", x) for x in DURATIONS]
     ok = n[0] >= cr.MIN_EVENTS and n[0] >= n[1] >= n[2] and n[2] < n[0]
     return f"post-episode events {n}", ok
@@ -504,13 +596,15 @@ def evaluate(ev: Evidence) -> list[Verdict]:
         try:
             value, passed = c.evaluate(ev)
             out.append(Verdict(c.key, value, bool(passed)))
+        except PremiseAbsentError as exc:
+            out.append(Verdict(c.key, f"N/A: {exc}", None))
         except (LookupError, ValueError) as exc:
             out.append(Verdict(c.key, f"not evaluable: {exc}", None))
     return out
 
 
 def verdict_text(v: Verdict) -> str:
-    """PASS, FAIL or N/A."""
+    """PASS, FAIL or N/A (premise absent or not evaluable: not reproduced)."""
     return "N/A" if v.passed is None else ("PASS" if v.passed else "FAIL")
 
 

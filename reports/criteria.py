@@ -28,6 +28,19 @@ DELOCALIZED = 0.2
 #: Stick-slip means at least this many stress drops after the first
 #: (post-yield) drop, each larger than DROP_THRESHOLD of the peak stress.
 MIN_EVENTS = 3
+#: "The stick-slip pattern observed in Fig. 3a is periodic" (IV.B): the
+#: intervals between successive events have a coefficient of variation below
+#: this (0 for a strict period; a random, Poisson-like sequence gives about 1).
+PERIODIC_CV = 0.5
+#: A stick-slip result is about dynamics, so it counts only when converged: at
+#: twice the grid and at a tighter solver tolerance the event count stays
+#: within this relative difference ...
+EVENT_COUNT_TOL = 0.2
+#: ... and the mean stress drop within this one.
+MEAN_DROP_TOL = 0.1
+#: The tighter relative tolerance at which event counts are confirmed (the
+#: default is the registry's ``rtol``).
+TIGHT_RTOL = 1e-8
 
 
 def tail_mean(strain: np.ndarray, values: np.ndarray, fraction: float = TAIL_FRACTION) -> float:
@@ -99,6 +112,43 @@ def has_stick_slip(strain: np.ndarray, stress: np.ndarray, start: float | None =
                    end: float | None = None) -> bool:
     """At least :data:`MIN_EVENTS` stick-slip drops in the window."""
     return len(stick_slip_events(strain, stress, start, end)) >= MIN_EVENTS
+
+
+def recurrence_cv(strain: np.ndarray, stress: np.ndarray) -> float:
+    """Coefficient of variation (std / mean) of the strain intervals between
+    successive stick-slip events (NaN with fewer than three events)."""
+    e = np.asarray(strain, dtype=float)
+    s = np.asarray(stress, dtype=float)
+    peak = float(np.max(np.abs(s))) if s.size else 0.0
+    drops = stress_drops(e, s, DROP_THRESHOLD * max(peak, 1e-300))[1:]
+    if len(drops) < 3:
+        return float("nan")
+    gaps = np.diff([d.strain_peak for d in drops])
+    return float(np.std(gaps) / np.mean(gaps))
+
+
+def events_agree(reference: Sequence[float], other: Sequence[float]) -> tuple[bool, float, float]:
+    """Whether two stick-slip event lists agree to :data:`EVENT_COUNT_TOL` in
+    count and :data:`MEAN_DROP_TOL` in mean size, relative to ``reference``;
+    returns (agree, count difference, mean-size difference), both relative."""
+    n_ref, n = len(reference), len(other)
+    if n_ref == 0:
+        return n == 0, (0.0 if n == 0 else float("inf")), 0.0
+    dn = abs(n - n_ref) / n_ref
+    if n == 0:
+        return False, dn, float("inf")
+    m_ref = float(np.mean(reference))
+    dm = abs(float(np.mean(other)) - m_ref) / m_ref
+    return dn <= EVENT_COUNT_TOL and dm <= MEAN_DROP_TOL, dn, dm
+
+
+def margin(value: float, threshold: float, below: bool = True) -> str:
+    """How far ``value`` lies from ``threshold``, in percent of the threshold,
+    positive on the passing side (``below``: passing means value < threshold)."""
+    if threshold == 0.0:
+        return f"{value - threshold:+.3g} from 0"
+    m = (threshold - value) / abs(threshold) if below else (value - threshold) / abs(threshold)
+    return f"margin {100.0 * m:+.0f}% of {threshold:g}"
 
 
 def relative_spread(values: Sequence[float]) -> float:

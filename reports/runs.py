@@ -20,12 +20,17 @@ from stz_core.scenarios import SCENARIOS
 from stz_core.steady import CASES, SteadyState, default_rates, steady_curves, steady_params
 from stz_core.sweep import compute_point
 
+from .criteria import TIGHT_RTOL
+
 RATES = (10, 100, 1000)
 FIG3 = tuple(f"r{rate}-{case}" for rate in RATES for case in CASES)
 IV = tuple(name for name in SCENARIOS if name.startswith("iv-"))
+#: The frictional, unvibrated runs in which the paper shows stick-slip: their
+#: event counts are confirmed at twice the grid and at a tighter tolerance.
+STICK_SLIP = ("r10-frictional-unvibrated", "r100-frictional-unvibrated")
 #: Scenarios of the grid-convergence study: a band without friction and the
-#: frictional run in which stick-slip is looked for.
-CONVERGENCE = ("r10-frictionless-unvibrated", "r100-frictional-unvibrated")
+#: frictional runs in which stick-slip is looked for.
+CONVERGENCE = ("r10-frictionless-unvibrated", *STICK_SLIP)
 #: Worker processes: the machine is shared, so two at most unless told.
 DEFAULT_WORKERS = 2
 
@@ -71,6 +76,9 @@ class Evidence:
     extra_overrides: dict[str, object] = field(default_factory=dict)
     #: The resolved parameters of the steady states (the preset at the Fig. 2 pressure).
     steady_parameters: dict[str, object] = field(default_factory=dict)
+    #: The :data:`STICK_SLIP` runs at the main grid and the tighter tolerance
+    #: :data:`reports.criteria.TIGHT_RTOL` (empty when convergence is skipped).
+    tolerance: dict[str, RunResult] = field(default_factory=dict)
 
     def steady_curve(self, case: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rates, chi, mu) of one case, one root per rate: the lowest-chi root
@@ -129,13 +137,13 @@ def gather(
 
     ``extra`` maps a label to ``{"preset": name, "overrides": {...}}`` for
     variants that are not preset files (the calibration's sensitivity study);
-    ``convergence=False`` skips the grid-convergence runs.
+    ``convergence=False`` skips the grid-convergence and tolerance runs.
     """
     labels: dict[str, tuple[str, dict[str, object]]] = {p: (p, {}) for p in presets}
     for label, spec in (extra or {}).items():
         labels[label] = (str(spec["preset"]), dict(spec.get("overrides", {})))  # type: ignore[arg-type]
     jobs: list[Job] = []
-    keys: list[tuple[str, str, int | None]] = []
+    keys: list[tuple[str, str, int | str | None]] = []
     base = resolution.overrides()
     for label, (preset, over) in labels.items():
         for name in (*FIG3, *IV):
@@ -149,6 +157,9 @@ def gather(
                     continue  # the main run is that grid already
                 jobs.append((name, preset, {**variant_values(name, over), **base, "n_cells": n}))
                 keys.append((label, name, n))
+        for name in STICK_SLIP:
+            jobs.append((name, preset, {**variant_values(name, over), **base, "rtol": TIGHT_RTOL}))
+            keys.append((label, name, "rtol"))
     results = run_jobs(jobs, workers, on_done)
     evidence: dict[str, Evidence] = {}
     for label, (preset, over) in labels.items():
@@ -160,6 +171,8 @@ def gather(
             ev.runs[name] = result
             if name in CONVERGENCE:
                 ev.convergence[(name, resolution.n_cells)] = result
+        elif n == "rtol":
+            ev.tolerance[name] = result
         else:
             ev.convergence[(name, n)] = result
     return evidence

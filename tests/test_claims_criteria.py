@@ -111,3 +111,26 @@ def test_window_helpers() -> None:
     assert cr.window_mean(e, np.ones_like(e), 1.0, 2.0) == 1.0
     assert np.isnan(cr.window_min(e, v, 5.0, 6.0))
     assert cr.value_at(e, v, 1.5) == pytest.approx(2.25, abs=1e-3)
+
+
+def test_recurrence_cv_is_zero_for_a_strict_period_and_nan_for_too_few_events() -> None:
+    e, s = sawtooth(6)
+    assert cr.recurrence_cv(e, s) == pytest.approx(0.0, abs=0.02)
+    e2, s2 = sawtooth(2)
+    assert np.isnan(cr.recurrence_cv(e2, s2))
+
+
+def test_events_agree_within_the_count_and_size_tolerances() -> None:
+    ref = [1.0] * 25
+    assert cr.events_agree(ref, [1.0] * 27)[0]  # 8% more events, same size
+    assert not cr.events_agree(ref, [1.0] * 31)[0]  # 24% more
+    assert not cr.events_agree(ref, [1.15] * 25)[0]  # mean drop 15% larger
+    ok, dn, dm = cr.events_agree(ref, [1.05] * 22)
+    assert ok and dn == pytest.approx(0.12) and dm == pytest.approx(0.05)
+    assert not cr.events_agree(ref, [])[0]
+
+
+def test_margin_is_positive_on_the_passing_side() -> None:
+    assert cr.margin(0.26, 0.3) == "margin +13% of 0.3"
+    assert cr.margin(0.33, 0.3) == "margin -10% of 0.3"
+    assert cr.margin(0.2, 0.05, below=False) == "margin +300% of 0.05"

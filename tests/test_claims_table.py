@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from types import SimpleNamespace
 
 import numpy as np
@@ -53,6 +54,8 @@ def test_frictionless_stick_slip_fails_the_friction_only_claim() -> None:
     smooth = np.minimum(12 * e, 10.0)
     runs = {f"r{r}-frictionless-{v}": fake_run(e, smooth) for r in (10, 100, 1000)
             for v in ("unvibrated", "vibrated")}
+    runs["r10-frictional-unvibrated"] = fake_run(e, smooth)
+    runs["r100-frictional-unvibrated"] = fake_run(e, s)  # the premise: stick-slip with friction
     assert by_key("D4").evaluate(evidence(runs))[1] is True
     runs["r100-frictionless-vibrated"] = fake_run(e, s)
     value, ok = by_key("D4").evaluate(evidence(runs))
@@ -110,3 +113,74 @@ def test_high_intensity_stress_drop_claim(key: str) -> None:
     assert by_key(key).evaluate(evidence(runs))[1] is True
     runs["iv-high-short"] = fake_run(e, base)
     assert by_key(key).evaluate(evidence(runs))[1] is False
+
+
+#: Claims that presuppose stick-slip: N/A (never PASS) when no run shows it.
+PREMISED = ("D4", "D5", "D8", "D9", "I1", "I2", "I3", "I4", "I5", "I8", "I10")
+
+
+def smooth_evidence() -> Evidence:
+    """Every Fig. 3 and intermittent run smooth: a layer with no stick-slip, in
+    which the premise-free parts of D4, D5, D8 and I1 would pass ("no stick-slip
+    there", "little effect")."""
+    from reports.runs import FIG3, IV
+
+    e = np.linspace(0, 7, 701)
+    smooth = np.minimum(12 * e, 10.0)
+    runs = {n: fake_run(e, smooth, np.full(e.size, 0.1 if "high" in n else 0.5)) for n in (*FIG3, *IV)}
+    return evidence(runs)
+
+
+@pytest.mark.parametrize("key", PREMISED)
+def test_a_claim_whose_premise_is_absent_is_not_applicable(key: str) -> None:
+    v = {x.key: x for x in claims.evaluate(smooth_evidence())}[key]
+    assert v.passed is None and claims.verdict_text(v) == "N/A"
+    assert "premise absent" in v.value
+
+
+def test_not_applicable_counts_as_not_reproduced_in_the_table() -> None:
+    verdicts = {"p": claims.evaluate(smooth_evidence())}
+    text = claims.markdown(verdicts)
+    passed = sum(1 for x in verdicts["p"] if x.passed)
+    assert f"**{passed} / {len(claims.CLAIMS)}**" in text
+    assert all(x.passed is not True for x in verdicts["p"] if x.key in PREMISED)
+
+
+def test_stick_slip_must_be_periodic() -> None:
+    e, s = sawtooth(6)
+    assert by_key("D3").evaluate(evidence({"r100-frictional-unvibrated": fake_run(e, s)}))[1] is True
+    # The same drops at irregular intervals: gaps of 0.2, 2.0, 0.2, 2.0 ...
+    e2 = np.linspace(0.0, 12.0, 12001)
+    s2 = np.where(e2 < 1.0, 12.0 * e2, 10.0)
+    starts = np.cumsum([1.0, 0.2, 2.0, 0.2, 2.0, 0.2, 2.0, 0.2])
+    for a, b in itertools.pairwise(starts):
+        tooth = (e2 >= a) & (e2 < b)
+        s2 = np.where(tooth, 8.0 + 2.0 * np.minimum((e2 - a) / (0.9 * (b - a)), 1.0), s2)
+    value, ok = by_key("D3").evaluate(evidence({"r100-frictional-unvibrated": fake_run(e2, s2)}))
+    assert ok is False and "CV" in value
+
+
+def test_stick_slip_must_be_confirmed_at_twice_the_grid_and_a_tighter_tolerance() -> None:
+    e, s = sawtooth(6)
+    ev = evidence({"r100-frictional-unvibrated": fake_run(e, s)})
+    n2 = ev.resolution.convergence_cells[2]
+    ev.convergence[("r100-frictional-unvibrated", n2)] = fake_run(e, s)
+    ev.tolerance["r100-frictional-unvibrated"] = fake_run(e, s)
+    assert by_key("D3").evaluate(ev)[1] is True
+    e3, s3 = sawtooth(3)  # half the events at the fine grid: not converged
+    ev.convergence[("r100-frictional-unvibrated", n2)] = fake_run(e3, s3)
+    assert by_key("D3").evaluate(ev)[1] is False
+    ev.convergence[("r100-frictional-unvibrated", n2)] = fake_run(e, s)
+    ev.tolerance["r100-frictional-unvibrated"] = fake_run(e, 10.0 + 3.0 * (s - 10.0))  # drops 3x larger
+    assert by_key("D3").evaluate(ev)[1] is False
+
+
+def test_the_spreading_band_claim_needs_an_early_band() -> None:
+    e = np.linspace(0, 7, 701)
+    s = np.minimum(12 * e, 10.0)
+    early_band = np.where(e < 1.0, 0.5, 0.12)
+    ok_run = fake_run(e, s, early_band)  # chi uniform (range 0): spread out
+    assert by_key("B7").evaluate(evidence({"r100-frictionless-vibrated": ok_run}))[1] is True
+    never = fake_run(e, s, np.full(e.size, 0.12))
+    value, ok = by_key("B7").evaluate(evidence({"r100-frictionless-vibrated": never}))
+    assert ok is False and "early fraction 0.12" in value
