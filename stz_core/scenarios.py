@@ -22,7 +22,9 @@ STRAIN_END_FIG3 = 7.0
 IV_START_STRAIN = 0.5
 IV_RAMP_STRAIN = 0.02
 IV_STRAIN_RATE = 100.0
-IV_STRAIN_END = 6.0
+#: As long as the Fig. 3 runs (and the reference run), so that the layer on a
+#: soft machine still runs at least 5 strains past its first yield.
+IV_STRAIN_END = STRAIN_END_FIG3
 #: Vibration intensities rho* of the three families.
 IV_INTENSITIES = MappingProxyType({"low": 5e-6, "medium": 5e-4, "high": 5e-2})
 #: Episode durations in imposed strain.  The paper defines them by stick-slip

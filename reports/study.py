@@ -1,0 +1,337 @@
+"""The joint calibration study: every claim over the quantities the paper leaves open.
+
+The search runs the report's 21 runs (Fig. 3/4 and the intermittent
+vibrations) for each point of a grid of
+
+- the initial amplitude ``init_amplitude`` of the sech profile, over its
+  admissible range: a centre ``chi_init (1 + a)`` below ``chi_hat`` (section
+  IV.B: after the peak "the compactivity increases until it reaches a
+  steady-state value"; IV.C: bands grow "at locations with highest initial
+  disorder");
+- the loading-machine stiffness ``machine_stiffness`` k, from rigid (the
+  paper as printed) down to below the critical stiffness of the linear
+  stability analysis (section IV.A chooses p = 10 MPa "to eliminate the
+  possibility of stick-slip", citing the spring-block analysis of Lieou et
+  al. 2015, where the loading stiffness sets stability);
+- the yield law: the related code's ``(A, B) = (0.98, 1.6)`` over the whole
+  grid; Table I as printed and ``B = 0.37`` at the grid's corners.
+
+Stage ``screen`` evaluates every point at 100 cells (no convergence runs);
+stage ``confirm`` evaluates the finalists at the report's grid with the
+grid (2N) and tolerance checks of the stick-slip claims.  Each finished point
+is one line of a JSON-lines file, written at once: an interrupted study
+resumes where it stopped (finished points are not redone), and every point
+writes a progress line with the elapsed and the estimated remaining time.
+
+The selection rule is fixed before the search (docs/calibration.md):
+
+1. most claims reproduced at the confirmation grid (N/A counts as not);
+2. then fewest departures from the paper as printed (each of: yield law,
+   machine spring, initial amplitude counts one);
+3. then the smallest departures: the stiffest machine (largest G_eff), then
+   the largest initial amplitude (closest to the printed 1).
+
+Run ``python -m reports.study screen`` then ``python -m reports.study confirm``
+then ``python -m reports.study table``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stz_core.registry import REGISTRY, resolve
+
+from . import claims
+from . import criteria as cr
+from .runs import DEFAULT_WORKERS, Resolution, full_resolution, gather
+
+HERE = Path(__file__).parent
+STUDY_DIR = HERE / "study"
+#: The yield laws of the search, as (A, B) overrides of the calibrated preset.
+LAWS: Mapping[str, dict[str, float]] = {
+    "A=0.98,B=1.6": {"A": 0.98, "B": 1.6},
+    "Table I": {"A": REGISTRY["A"].default, "B": REGISTRY["B"].default},
+    "B=0.37": {"A": REGISTRY["A"].default, "B": 0.37},
+}
+#: Initial amplitudes: the admissible range is a < chi_hat / chi_init - 1 = 2/3.
+AMPLITUDES = (0.05, 0.15, 0.35, 0.6)
+#: Machine stiffness as the effective-modulus ratio G_eff / G (1 = rigid).  The
+#: uniform frictional layer at 100/s loses stability at G_eff/G = 0.19 with the
+#: related code's yield law (linear analysis, docs/calibration.md); 0.15 is below.
+STIFFNESS_RATIOS = (1.0, 0.75, 0.5, 0.3, 0.15)
+SCREEN = Resolution("screen", 100, None, (50, 100, 200))
+
+
+def machine_stiffness(ratio: float) -> float:
+    """k (Pa/m) giving G_eff = ratio * G for the registry's G and L (0 = rigid)."""
+    if ratio >= 1.0:
+        return 0.0
+    g = float(REGISTRY["shear_modulus"].default)
+    L = float(REGISTRY["thickness"].default)
+    return g * ratio / (L * (1.0 - ratio))
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of the study: a label and the overrides of the calibrated preset."""
+
+    label: str
+    law: str
+    amplitude: float
+    ratio: float
+
+    @property
+    def overrides(self) -> dict[str, object]:
+        """The point's parameter overrides."""
+        out: dict[str, object] = dict(LAWS[self.law])
+        out["init_amplitude"] = self.amplitude
+        out["machine_stiffness"] = machine_stiffness(self.ratio)
+        return out
+
+    @property
+    def departures(self) -> int:
+        """How many of the three open quantities differ from the paper as printed."""
+        return (int(self.law != "Table I") + int(self.ratio < 1.0)
+                + int(self.amplitude != REGISTRY["init_amplitude"].default))
+
+
+def point(law: str, amplitude: float, ratio: float) -> Point:
+    """A study point with its canonical label."""
+    return Point(f"{law} a={amplitude:g} Geff/G={ratio:g}", law, amplitude, ratio)
+
+
+def screen_points() -> list[Point]:
+    """The screening grid: the full (amplitude, stiffness) grid for the related
+    code's law; its corners for Table I and B = 0.37."""
+    out = [point("A=0.98,B=1.6", a, r) for a in AMPLITUDES for r in STIFFNESS_RATIOS]
+    for law in ("Table I", "B=0.37"):
+        out += [point(law, a, r) for a in (AMPLITUDES[0], AMPLITUDES[-1])
+                for r in (STIFFNESS_RATIOS[0], STIFFNESS_RATIOS[-1])]
+    for p in out:
+        resolve("calibrated", p.overrides)  # every point is a valid parameter set
+    return out
+
+
+def _summary(ev) -> dict[str, object]:
+    """Numbers a reader of the study needs beyond the verdicts."""
+    out: dict[str, object] = {}
+    for name in ("r10-frictional-unvibrated", "r100-frictional-unvibrated",
+                 "r1000-frictional-unvibrated", "r10-frictionless-unvibrated"):
+        r = ev.runs[name]
+        e, s = r.series["strain"], r.series["shear_stress"]
+        events = cr.stick_slip_events(e, s)
+        out[name] = {"events": len(events),
+                     "mean_drop_rel": float(np.mean(events) / np.max(s)) if events else 0.0,
+                     "softening": cr.softening(e, s),
+                     "strain_at_peak": float(e[int(np.argmax(s))])}
+    return out
+
+
+def evaluate_point(p: Point, res: Resolution, workers: int, convergence: bool) -> dict[str, object]:
+    """All claims for one point (one JSON-friendly record)."""
+    t0 = time.perf_counter()
+    ev = gather([], res, workers=workers, extra={p.label: {"preset": "calibrated",
+                                                          "overrides": p.overrides}},
+                convergence=convergence)[p.label]
+    verdicts = claims.evaluate(ev)
+    return {"label": p.label, "law": p.law, "init_amplitude": p.amplitude, "geff_ratio": p.ratio,
+            "machine_stiffness": machine_stiffness(p.ratio), "n_cells": res.n_cells,
+            "convergence": convergence,
+            "passed": sum(1 for v in verdicts if v.passed),
+            "verdicts": {v.key: claims.verdict_text(v) for v in verdicts},
+            "values": {v.key: v.value for v in verdicts},
+            "summary": _summary(ev), "wall_time_s": time.perf_counter() - t0}
+
+
+def load(path: Path) -> dict[str, dict[str, object]]:
+    """Finished points of a results file, by label (a torn last line is ignored)."""
+    out: dict[str, dict[str, object]] = {}
+    if not path.is_file():
+        return out
+    for line in path.read_text().splitlines():
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        out[str(rec["label"])] = rec
+    return out
+
+
+def run_points(points: Sequence[Point], res: Resolution, path: Path, workers: int, convergence: bool,
+               log: Callable[[str], None]) -> float:
+    """Evaluate the points not yet in ``path``, appending one line per point;
+    returns the wall time spent."""
+    done = load(path)
+    todo = [p for p in points if p.label not in done]
+    log(f"{len(done)} of {len(points)} points already done; {len(todo)} to run at {res.n_cells} cells")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    for k, p in enumerate(todo, 1):
+        rec = evaluate_point(p, res, workers, convergence)
+        with path.open("a") as f:
+            f.write(json.dumps(rec) + "\n")
+            f.flush()
+        spent = time.perf_counter() - t0
+        log(f"[{k}/{len(todo)}] {p.label}: {rec['passed']} passed in {rec['wall_time_s']:.0f} s; "
+            f"elapsed {spent / 60:.1f} min, about {spent / k * (len(todo) - k) / 60:.1f} min left")
+    return time.perf_counter() - t0
+
+
+def finalists(screen: Mapping[str, dict[str, object]], n: int = 3) -> list[Point]:
+    """The ``n`` best screened points by the selection rule."""
+    pts = [point(str(r["law"]), float(r["init_amplitude"]), float(r["geff_ratio"]))  # type: ignore[arg-type]
+           for r in screen.values()]
+    return sorted(pts, key=lambda p: rank_key(p, int(screen[p.label]["passed"])))[:n]  # type: ignore[arg-type]
+
+
+def rank_key(p: Point, passed: int) -> tuple[float, ...]:
+    """Sort key of the selection rule (smaller is better)."""
+    return (-passed, p.departures, -p.ratio, -p.amplitude)
+
+
+def robustness(records: Sequence[dict[str, object]]) -> dict[str, float]:
+    """For each claim, the share of the records in which it passes."""
+    keys = [c.key for c in claims.CLAIMS]
+    n = len(records)
+    return {k: sum(1 for r in records if r["verdicts"][k] == "PASS") / n for k in keys}  # type: ignore[index]
+
+
+def region_figure(records: Sequence[dict[str, object]], folder: Path) -> Path:
+    """Claims passed per (initial amplitude, G_eff/G) point, related code's law."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    recs = [r for r in records if r["law"] == "A=0.98,B=1.6"]
+    amps = sorted({float(r["init_amplitude"]) for r in recs})  # type: ignore[arg-type]
+    ratios = sorted({float(r["geff_ratio"]) for r in recs})  # type: ignore[arg-type]
+    grid = np.full((len(ratios), len(amps)), np.nan)
+    for r in recs:
+        grid[ratios.index(float(r["geff_ratio"])), amps.index(float(r["init_amplitude"]))] = r["passed"]  # type: ignore[arg-type]
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+    for i in range(len(ratios)):
+        for j in range(len(amps)):
+            if np.isfinite(grid[i, j]):
+                ax.text(j, i, f"{grid[i, j]:.0f}", ha="center", va="center", color="w")
+    ax.set_xticks(range(len(amps)), [f"{a:g}" for a in amps])
+    ax.set_yticks(range(len(ratios)), [f"{g:g}" for g in ratios])
+    ax.set_xlabel("init_amplitude a (centre chi = 0.18 (1 + a))")
+    ax.set_ylabel("G_eff / G (1 = rigid machine)")
+    ax.set_title(f"Claims passed of {len(claims.CLAIMS)}, A = 0.98, B = 1.6, 100 cells")
+    fig.colorbar(im, ax=ax, label="claims passed")
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / "region.png"
+    fig.savefig(out, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    return out
+
+
+def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, object]],
+             chosen: str | None, walls: Mapping[str, float]) -> str:
+    """The study's tables: robustness, every screened point, the confirmations."""
+    keys = [c.key for c in claims.CLAIMS]
+    lines = ["# Joint calibration study", "",
+             "Generated by `python -m reports.study table` from `reports/study/screen.jsonl` and "
+             "`reports/study/confirm.jsonl` (criteria frozen before the search; selection rule in "
+             "`docs/calibration.md` and `reports/study.py`). Wall time on 2 worker processes: "
+             + ", ".join(f"{k} {v / 60:.0f} min" for k, v in walls.items()) + ".", ""]
+    main = [r for r in screen if r["law"] == "A=0.98,B=1.6"]
+    rob = robustness(main) if main else {}
+    lines += ["## Robustness: share of the admissible (init_amplitude, k) region where each claim passes",
+              "", f"Yield law A = 0.98, B = 1.6, {len(main)} points (init_amplitude "
+              + ", ".join(f"{a:g}" for a in AMPLITUDES) + "; G_eff/G "
+              + ", ".join(f"{g:g}" for g in STIFFNESS_RATIOS) + "), 100 cells. "
+              "A share of 1 is structural; a small share needs a narrow setting.", "",
+              "![claims passed per point](study/region.png)", "",
+              "| claim | share passing | | claim | share passing |", "|---|---|---|---|---|"]
+    half = (len(keys) + 1) // 2
+    for i in range(half):
+        a = keys[i]
+        row = f"| {a} | {rob.get(a, float('nan')):.2f} | |"
+        if i + half < len(keys):
+            b = keys[i + half]
+            row += f" {b} | {rob.get(b, float('nan')):.2f} |"
+        else:
+            row += " | |"
+        lines.append(row)
+    lines += ["", "## Screened points (100 cells)", "",
+              "| yield law | a | G_eff/G | k (Pa/m) | passed | events 10/s | events 100/s | events 1000/s "
+              "| softening 10/s frictionless |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(screen, key=lambda r: (str(r["law"]), -float(r["geff_ratio"]),  # type: ignore[arg-type]
+                                           float(r["init_amplitude"]))):  # type: ignore[arg-type]
+        s = r["summary"]
+        lines.append(f"| {r['law']} | {r['init_amplitude']:g} | {r['geff_ratio']:g} | "
+                     f"{r['machine_stiffness']:.3g} | {r['passed']} | "
+                     f"{s['r10-frictional-unvibrated']['events']} | "  # type: ignore[index]
+                     f"{s['r100-frictional-unvibrated']['events']} | "  # type: ignore[index]
+                     f"{s['r1000-frictional-unvibrated']['events']} | "  # type: ignore[index]
+                     f"{s['r10-frictionless-unvibrated']['softening']:.3f} |")  # type: ignore[index]
+    if confirm:
+        lines += ["", "## Finalists confirmed at the report's grid, with the 2N and rtol 1e-8 checks", "",
+                  "| claim | " + " | ".join(str(r["label"]) for r in confirm) + " |",
+                  "|---|" + "---|" * len(confirm)]
+        for k in keys:
+            lines.append(f"| {k} | " + " | ".join(str(r["verdicts"][k]) for r in confirm) + " |")  # type: ignore[index]
+        lines.append("| passed | " + " | ".join(str(r["passed"]) for r in confirm) + " |")
+        lines += ["", "Measured values of the stick-slip claims:", ""]
+        for r in confirm:
+            for k in ("D2", "D3"):
+                lines.append(f"- {r['label']}, {k}: {r['values'][k]}")  # type: ignore[index]
+    if chosen:
+        lines += ["", f"**Chosen by the selection rule: {chosen}.**"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry."""
+    ap = argparse.ArgumentParser(prog="python -m reports.study", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("stage", choices=("screen", "confirm", "table"))
+    ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
+    ap.add_argument("--finalists", type=int, default=3)
+    ap.add_argument("--dir", type=Path, default=STUDY_DIR)
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        print("study: --workers must be at least 1", file=sys.stderr)
+        return 2
+    log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
+    screen_path, confirm_path = args.dir / "screen.jsonl", args.dir / "confirm.jsonl"
+    walls_path = args.dir / "wall.json"
+    walls = json.loads(walls_path.read_text()) if walls_path.is_file() else {}
+    if args.stage == "screen":
+        spent = run_points(screen_points(), SCREEN, screen_path, args.workers, False, log)
+    elif args.stage == "confirm":
+        spent = run_points(finalists(load(screen_path), args.finalists), full_resolution(), confirm_path,
+                           args.workers, True, log)
+    else:
+        screen, confirm = list(load(screen_path).values()), list(load(confirm_path).values())
+        chosen = None
+        if confirm:
+            best = sorted(confirm, key=lambda r: rank_key(
+                point(str(r["law"]), float(r["init_amplitude"]), float(r["geff_ratio"])),  # type: ignore[arg-type]
+                int(r["passed"])))[0]  # type: ignore[arg-type]
+            chosen = str(best["label"])
+        region_figure(screen, args.dir)
+        out = HERE / "study.md"
+        tmp = out.with_name(".study.md.partial")
+        tmp.write_text(markdown(screen, confirm, chosen, walls) + "\n")
+        tmp.replace(out)
+        log(f"wrote {out}")
+        return 0
+    walls[args.stage] = walls.get(args.stage, 0.0) + spent
+    walls_path.write_text(json.dumps(walls) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
