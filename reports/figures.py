@@ -268,7 +268,68 @@ def convergence(ev: Evidence, folder: Path) -> FigureInfo:
                       f"{cells[1]} and {cells[2]} cells, preset `{ev.preset}`.")
 
 
-ALL = (steady, stress_strain, compactivity, iv_stress_strain, iv_compactivity, localization, convergence)
+#: The runs of the stick-slip figure: the paper's two (Figs. 3a, 3b, 4c, 4g).
+STICK_SLIP_RUNS = ("r10-frictional-unvibrated", "r100-frictional-unvibrated")
+#: Strain window of the stick-slip figure's upper panels (the last of the run).
+STICK_SLIP_WINDOW = 1.5
+
+
+def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
+    """Stick-slip in the band: stress with the band-centre compactivity over the
+    last strains (the dilation-compaction cycle of Figs. 4c/4g), and the drop
+    sizes and recurrence intervals of every event."""
+    from stz_core.diagnostics import DROP_THRESHOLD, stress_drops
+
+    fig = plotting.new_figure(10.0, 6.0)
+    axes = fig.subplots(2, len(STICK_SLIP_RUNS), squeeze=False)
+    header = ["run", "event", "strain_peak", "strain_trough", "drop_MPa", "interval_strain"]
+    rows: list[list[object]] = []
+    notes = []
+    for j, name in enumerate(STICK_SLIP_RUNS):
+        r = ev.runs[name]
+        e, s = r.series["strain"], r.series["shear_stress"]
+        centre = int(np.argmax(r.chi[-1]))  # the band: the most disordered cell at the end
+        chi_c = r.chi[:, centre]
+        sel = e >= e[-1] - STICK_SLIP_WINDOW
+        ax = axes[0, j]
+        ax.plot(e[sel], s[sel] / 1e6, color="#08306b")
+        ax.set_ylabel("shear stress (MPa)")
+        ax.set_title(name)
+        twin = ax.twinx()
+        twin.plot(e[sel], chi_c[sel], color="#e6550d", lw=0.8)
+        twin.set_ylabel(f"chi at y = {r.y[centre] * 100:.2f} cm (band)", color="#e6550d")
+        ax.set_xlabel("imposed shear strain")
+        drops = stress_drops(e, s, DROP_THRESHOLD * float(np.max(np.abs(s))))[1:]
+        peaks = np.array([d.strain_peak for d in drops])
+        sizes = np.array([d.size / 1e6 for d in drops])
+        gaps = np.diff(peaks) if peaks.size > 1 else np.array([])
+        ax2 = axes[1, j]
+        if sizes.size:
+            ax2.plot(peaks, sizes, "o", ms=3, color="#08306b", label="stress drop (MPa)")
+        if gaps.size:
+            ax2.plot(peaks[1:], gaps * 10.0, "s", ms=3, color="#31a354", label="interval x 10 (strain)")
+        ax2.set_xlabel("imposed strain of the event")
+        ax2.set_ylabel("drop (MPa); 10 x interval")
+        ax2.set_xlim(float(e[0]), float(e[-1]))
+        if sizes.size:
+            ax2.legend(fontsize=7)
+        for k, d in enumerate(drops):
+            rows.append([name, k + 1, float(d.strain_peak), float(d.strain_trough), float(d.size / 1e6),
+                         float(gaps[k - 1]) if k > 0 else float("nan")])
+        notes.append(f"{name}: {sizes.size} events" + (
+            f", mean drop {sizes.mean():.3g} MPa, mean interval {gaps.mean():.3g}" if gaps.size else ""))
+    _save(fig, folder, "stick-slip")
+    write_table(folder / "stick-slip.csv", header, rows)
+    return FigureInfo("stick-slip", "Stick-slip in the band",
+                      "Top: shear stress (blue) and the compactivity of the band's centre (orange) over "
+                      f"the last {STICK_SLIP_WINDOW:g} of strain: each slip dilates the band, each stick "
+                      "phase compacts it (the paper's Figs. 4c and 4g). Bottom: every stick-slip event "
+                      "(drops after the first, above 0.5% of the peak): drop size and interval to the "
+                      f"previous event. {'; '.join(notes)}; {_grid_text(ev)}.")
+
+
+ALL = (steady, stress_strain, compactivity, iv_stress_strain, iv_compactivity, localization, stick_slip,
+       convergence)
 
 
 def write_all(ev: Evidence, folder: Path) -> list[FigureInfo]:

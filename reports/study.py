@@ -165,10 +165,23 @@ def load(path: Path) -> dict[str, dict[str, object]]:
     return out
 
 
+def _drop_torn_line(path: Path) -> None:
+    """Cut an unfinished last line (an interrupted write) so the next record
+    starts on a line of its own."""
+    if not path.is_file():
+        return
+    text = path.read_text()
+    if text and not text.endswith("\n"):
+        tmp = path.with_name(f".{path.name}.partial")
+        tmp.write_text(text[: text.rfind("\n") + 1])
+        tmp.replace(path)
+
+
 def run_points(points: Sequence[Point], res: Resolution, path: Path, workers: int, convergence: bool,
                log: Callable[[str], None]) -> float:
     """Evaluate the points not yet in ``path``, appending one line per point;
     returns the wall time spent."""
+    _drop_torn_line(path)
     done = load(path)
     todo = [p for p in points if p.label not in done]
     log(f"{len(done)} of {len(points)} points already done; {len(todo)} to run at {res.n_cells} cells")

@@ -13,7 +13,7 @@ from reports.runs import Resolution, gather
 from stz_core.cli import main
 
 FIGURES = ("fig2-steady", "fig3-stress-strain", "fig4-compactivity", "fig5-iv-stress-strain",
-           "fig6-iv-compactivity", "localization", "convergence")
+           "fig6-iv-compactivity", "localization", "stick-slip", "convergence")
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,88 @@
+"""The joint calibration study: its grid, its selection rule and its resumption."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from reports import claims, study
+from stz_core.registry import REGISTRY, resolve
+from stz_core.rheology import series_modulus
+
+
+@pytest.mark.parametrize("ratio", [0.75, 0.5, 0.15])
+def test_machine_stiffness_gives_the_effective_modulus_ratio(ratio: float) -> None:
+    g, L = float(REGISTRY["shear_modulus"].default), float(REGISTRY["thickness"].default)
+    k = study.machine_stiffness(ratio)
+    # 1/G_eff = 1/G + 1/(k L) by hand: G_eff = G k L / (G + k L)
+    assert g * k * L / (g + k * L) == pytest.approx(ratio * g, rel=1e-12)
+    assert series_modulus(g, k, L) == pytest.approx(ratio * g, rel=1e-12)
+    assert study.machine_stiffness(1.0) == 0.0  # rigid: the registry's convention
+
+
+def test_every_amplitude_keeps_the_centre_below_chi_hat_and_every_point_is_valid() -> None:
+    chi_i, chi_hat = float(REGISTRY["chi_init"].default), float(REGISTRY["chi_hat"].default)
+    assert all(chi_i * (1.0 + a) < chi_hat for a in study.AMPLITUDES)
+    pts = study.screen_points()
+    assert len({p.label for p in pts}) == len(pts)
+    for p in pts:
+        resolve("calibrated", p.overrides)
+
+
+def test_the_softest_machine_is_below_the_linear_critical_stiffness() -> None:
+    from stz_core.steady import case_params, linear_stability, steady_states
+
+    p = case_params(resolve("calibrated", {"rho": 0.0}), "frictional-unvibrated")
+    state = min(steady_states(p, 100.0, "x"), key=lambda s: s.chi)
+    stiff = max(linear_stability(p, state, study.STIFFNESS_RATIOS[1]).real)
+    soft = max(linear_stability(p, state, study.STIFFNESS_RATIOS[-1]).real)
+    assert stiff < 0.0 < soft
+
+
+def test_the_selection_rule_prefers_claims_then_fewer_then_smaller_departures() -> None:
+    a = study.point("A=0.98,B=1.6", 0.35, 0.5)
+    b = study.point("A=0.98,B=1.6", 0.35, 1.0)  # rigid: one departure fewer
+    c = study.point("A=0.98,B=1.6", 0.6, 0.5)  # larger amplitude: closer to the printed 1
+    assert b.departures == a.departures - 1 == 2
+    assert sorted([a, b], key=lambda p: study.rank_key(p, 30)) == [b, a]
+    assert sorted([b, a], key=lambda p: study.rank_key(p, 30 if p is a else 29)) == [a, b]
+    assert sorted([a, c], key=lambda p: study.rank_key(p, 30)) == [c, a]
+
+
+def record(p: study.Point, passed: int) -> dict[str, object]:
+    return {"label": p.label, "law": p.law, "init_amplitude": p.amplitude, "geff_ratio": p.ratio,
+            "passed": passed, "verdicts": {c.key: "PASS" if i < passed else "N/A"
+                                           for i, c in enumerate(claims.CLAIMS)}}
+
+
+def test_finished_points_are_not_redone_and_a_torn_line_is_ignored(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    pts = [study.point("A=0.98,B=1.6", a, 1.0) for a in (0.05, 0.15, 0.35)]
+    path = tmp_path / "screen.jsonl"
+    path.write_text(json.dumps(record(pts[0], 20)) + "\n" + '{"label": "torn')
+    ran: list[str] = []
+
+    def fake(p: study.Point, res, workers, convergence) -> dict[str, object]:
+        ran.append(p.label)
+        return {**record(p, 21), "wall_time_s": 0.0}
+
+    monkeypatch.setattr(study, "evaluate_point", fake)
+    lines: list[str] = []
+    study.run_points(pts, study.SCREEN, path, 1, False, lines.append)
+    assert ran == [pts[1].label, pts[2].label]
+    assert set(study.load(path)) == {p.label for p in pts}
+    assert len(lines) == 3 and "min left" in lines[-1]
+    ran.clear()
+    study.run_points(pts, study.SCREEN, path, 1, False, lines.append)
+    assert ran == []
+
+
+def test_robustness_is_the_share_of_points_passing() -> None:
+    pts = [study.point("A=0.98,B=1.6", a, 1.0) for a in (0.05, 0.15, 0.35, 0.6)]
+    recs = [record(p, n) for p, n in zip(pts, (0, 1, 1, 2), strict=True)]
+    rob = study.robustness(recs)
+    first, second = claims.CLAIMS[0].key, claims.CLAIMS[1].key
+    assert rob[first] == pytest.approx(0.75) and rob[second] == pytest.approx(0.25)
+    assert rob[claims.CLAIMS[2].key] == 0.0  # N/A never counts as passing
