@@ -55,7 +55,7 @@ def _preset_section(preset: str) -> list[str]:
 
 
 def readme(res: Resolution, infos: dict[str, list[figures.FigureInfo]], passed: dict[str, int],
-           total: int, cosim: str) -> str:
+           total: int, cosim: str, study: bool = False) -> str:
     """reports/README.md: the figures with their captions, and the claims summary."""
     lines = [
         "# Report: the paper's figures regenerated and its claims checked",
@@ -76,6 +76,12 @@ def readme(res: Resolution, infos: dict[str, list[figures.FigureInfo]], passed: 
               "How the calibrated preset was chosen, and how each verdict depends on each of its changes: "
               "`docs/calibration.md` and `reports/calibration.md` (from `python -m reports.calibration`).",
               ""]
+    if study:
+        lines += ["## Calibration study", "",
+                  "The joint search over the initial amplitude, the machine stiffness and the yield law "
+                  "(`python -m reports.study`): claims passed per point, and the share of the region in "
+                  "which each claim passes, in [study.md](study.md).", "",
+                  "![claims passed per point](study/region.png)", ""]
     for p, fl in infos.items():
         lines += [f"## Figures, preset `{p}`", ""]
         for f in fl:
@@ -145,7 +151,9 @@ def build_report(
                   + ". Every verdict is computed by `reports/claims.py` from the runs; thresholds are in "
                   "`reports/criteria.py`.")
         (tmp / "claims.md").write_text(claims.markdown(verdicts, header) + "\n")
-        (tmp / "README.md").write_text(readme(res, infos, passed, len(claims.CLAIMS), cosim_state) + "\n")
+        study = (out_dir / "study" / "region.png").is_file() and (out_dir / "study.md").is_file()
+        text = readme(res, infos, passed, len(claims.CLAIMS), cosim_state, study)
+        (tmp / "README.md").write_text(text + "\n")
         for name in GENERATED:
             replace_path(tmp / name, out_dir / name)
     finally:

@@ -14,7 +14,8 @@ vibrations) for each point of a grid of
   possibility of stick-slip", citing the spring-block analysis of Lieou et
   al. 2015, where the loading stiffness sets stability);
 - the yield law: the related code's ``(A, B) = (0.98, 1.6)`` over the whole
-  grid; Table I as printed and ``B = 0.37`` at the grid's corners.
+  grid; Table I as printed and ``B = 0.37`` on the rigid and the softest
+  machine at ``CORNER_AMPLITUDE``.
 
 Stage ``screen`` evaluates every point at 100 cells (no convergence runs);
 stage ``confirm`` evaluates the finalists at the report's grid with the
@@ -62,11 +63,17 @@ LAWS: Mapping[str, dict[str, float]] = {
     "B=0.37": {"A": REGISTRY["A"].default, "B": 0.37},
 }
 #: Initial amplitudes: the admissible range is a < chi_hat / chi_init - 1 = 2/3.
-AMPLITUDES = (0.05, 0.15, 0.35, 0.6)
-#: Machine stiffness as the effective-modulus ratio G_eff / G (1 = rigid).  The
-#: uniform frictional layer at 100/s loses stability at G_eff/G = 0.19 with the
-#: related code's yield law (linear analysis, docs/calibration.md); 0.15 is below.
-STIFFNESS_RATIOS = (1.0, 0.75, 0.5, 0.3, 0.15)
+AMPLITUDES = (0.05, 0.1, 0.15, 0.25, 0.6)
+#: Machine stiffness as the effective-modulus ratio G_eff / G (1 = rigid).
+STIFFNESS_RATIOS = (1.0, 0.75, 0.5, 0.3)
+#: Below the critical stiffness: the uniform frictional layer at 100/s loses
+#: stability at G_eff/G = 0.19 with the related code's yield law (linear
+#: analysis, docs/calibration.md).  Run at one amplitude only (a soft
+#: machine's stick-slip runs are the study's slowest).
+SOFTEST_RATIO = 0.15
+#: The amplitude of that point and of the other yield laws' points: the one at
+#: which the related code's law shows stick-slip at 10/s on a rigid machine.
+CORNER_AMPLITUDE = 0.05
 SCREEN = Resolution("screen", 100, None, (50, 100, 200))
 
 
@@ -112,9 +119,9 @@ def screen_points() -> list[Point]:
     """The screening grid: the full (amplitude, stiffness) grid for the related
     code's law; its corners for Table I and B = 0.37."""
     out = [point("A=0.98,B=1.6", a, r) for a in AMPLITUDES for r in STIFFNESS_RATIOS]
+    out.append(point("A=0.98,B=1.6", CORNER_AMPLITUDE, SOFTEST_RATIO))
     for law in ("Table I", "B=0.37"):
-        out += [point(law, a, r) for a in (AMPLITUDES[0], AMPLITUDES[-1])
-                for r in (STIFFNESS_RATIOS[0], STIFFNESS_RATIOS[-1])]
+        out += [point(law, CORNER_AMPLITUDE, r) for r in (STIFFNESS_RATIOS[0], SOFTEST_RATIO)]
     for p in out:
         resolve("calibrated", p.overrides)  # every point is a valid parameter set
     return out
@@ -258,13 +265,15 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
              "`reports/study/confirm.jsonl` (criteria frozen before the search; selection rule in "
              "`docs/calibration.md` and `reports/study.py`). Wall time on 2 worker processes: "
              + ", ".join(f"{k} {v / 60:.0f} min" for k, v in walls.items()) + ".", ""]
-    main = [r for r in screen if r["law"] == "A=0.98,B=1.6"]
+    main = [r for r in screen if r["law"] == "A=0.98,B=1.6" and r["init_amplitude"] in AMPLITUDES
+            and r["geff_ratio"] in STIFFNESS_RATIOS]
     rob = robustness(main) if main else {}
     lines += ["## Robustness: share of the admissible (init_amplitude, k) region where each claim passes",
               "", f"Yield law A = 0.98, B = 1.6, {len(main)} points (init_amplitude "
               + ", ".join(f"{a:g}" for a in AMPLITUDES) + "; G_eff/G "
               + ", ".join(f"{g:g}" for g in STIFFNESS_RATIOS) + "), 100 cells. "
-              "A share of 1 is structural; a small share needs a narrow setting.", "",
+              f"A share of 1 is structural; a small share needs a narrow setting. The point below "
+              f"the critical stiffness (G_eff/G = {SOFTEST_RATIO:g}) is listed with the screened points.", "",
               "![claims passed per point](study/region.png)", "",
               "| claim | share passing | | claim | share passing |", "|---|---|---|---|---|"]
     half = (len(keys) + 1) // 2
@@ -327,7 +336,9 @@ def main(argv: list[str] | None = None) -> int:
         spent = run_points(finalists(load(screen_path), args.finalists), full_resolution(), confirm_path,
                            args.workers, True, log)
     else:
-        screen, confirm = list(load(screen_path).values()), list(load(confirm_path).values())
+        labels = {p.label for p in screen_points()}
+        screen = [r for r in load(screen_path).values() if r["label"] in labels]
+        confirm = list(load(confirm_path).values())
         chosen = None
         if confirm:
             best = sorted(confirm, key=lambda r: rank_key(
