@@ -63,7 +63,7 @@ LAWS: Mapping[str, dict[str, float]] = {
     "B=0.37": {"A": REGISTRY["A"].default, "B": 0.37},
 }
 #: Initial amplitudes: the admissible range is a < chi_hat / chi_init - 1 = 2/3.
-AMPLITUDES = (0.05, 0.1, 0.15, 0.25, 0.6)
+AMPLITUDES = (0.05, 0.1, 0.25, 0.6)
 #: Machine stiffness as the effective-modulus ratio G_eff / G (1 = rigid).
 STIFFNESS_RATIOS = (1.0, 0.75, 0.5, 0.3)
 #: Below the critical stiffness: the uniform frictional layer at 100/s loses
@@ -71,6 +71,10 @@ STIFFNESS_RATIOS = (1.0, 0.75, 0.5, 0.3)
 #: analysis, docs/calibration.md).  Run at one amplitude only (a soft
 #: machine's stick-slip runs are the study's slowest).
 SOFTEST_RATIO = 0.15
+#: Refinement between G_eff/G = 0.75 and 0.5 where the first screened points
+#: changed verdicts (D8 passes at 0.75 and fails at 0.5; I4, I5 the reverse),
+#: at the two amplitudes with stick-slip at 10/s; run first.
+REFINED = ((0.05, 0.6), (0.1, 0.6))
 #: The amplitude of that point and of the other yield laws' points: the one at
 #: which the related code's law shows stick-slip at 10/s on a rigid machine.
 CORNER_AMPLITUDE = 0.05
@@ -118,7 +122,8 @@ def point(law: str, amplitude: float, ratio: float) -> Point:
 def screen_points() -> list[Point]:
     """The screening grid: the full (amplitude, stiffness) grid for the related
     code's law; its corners for Table I and B = 0.37."""
-    out = [point("A=0.98,B=1.6", a, r) for a in AMPLITUDES for r in STIFFNESS_RATIOS]
+    out = [point("A=0.98,B=1.6", a, r) for a, r in REFINED]
+    out += [point("A=0.98,B=1.6", a, r) for a in AMPLITUDES for r in STIFFNESS_RATIOS]
     out.append(point("A=0.98,B=1.6", CORNER_AMPLITUDE, SOFTEST_RATIO))
     for law in ("Table I", "B=0.37"):
         out += [point(law, CORNER_AMPLITUDE, r) for r in (STIFFNESS_RATIOS[0], SOFTEST_RATIO)]

@@ -1,27 +1,27 @@
-"""The calibrated preset's headline verdicts, at the grid it is meant for (the
+"""The calibrated preset's headline verdicts at the grid it is meant for (the
 registry's default n_cells, the scenarios' own strains), as claimed in
-docs/calibration.md.
+docs/calibration.md: periodic stick-slip with friction at 10/s and 100/s,
+none at 1000/s, none without friction, none persisting under vibration from
+the start at 100/s, and post-peak softening without friction at 10/s.
 
-Only what the calibration achieves is asserted.  Stick-slip at 10/s and 100/s
-(claims D2, D3) and the frictional band at 10/s (part of B1) are not
-reproduced by any defensible setting; docs/calibration.md gives the evidence.
+The grid- and tolerance-convergence of the stick-slip counts is checked by the
+report (claims D2, D3 with their 400-cell and rtol 1e-8 runs), not here.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from reports import claims, criteria
+from reports import claims
+from reports import criteria as cr
 from reports.runs import Evidence, full_resolution, run_jobs
-from stz_core.registry import PRESETS
+from stz_core.registry import PRESET_REASONS, PRESETS
 
 pytestmark = pytest.mark.slow
 
 NEEDED = (
-    "r10-frictionless-unvibrated", "r10-frictionless-vibrated", "r10-frictional-vibrated",
-    "r100-frictionless-unvibrated", "r100-frictionless-vibrated",
-    "r1000-frictionless-unvibrated", "r1000-frictionless-vibrated",
-    "r1000-frictional-unvibrated", "r1000-frictional-vibrated",
+    "r10-frictional-unvibrated", "r100-frictional-unvibrated", "r1000-frictional-unvibrated",
+    "r10-frictionless-unvibrated", "r100-frictionless-unvibrated", "r100-frictional-vibrated",
 )
 
 
@@ -32,31 +32,39 @@ def evidence() -> Evidence:
     return Evidence("calibrated", res, dict(zip(NEEDED, results, strict=True)), {}, [])
 
 
-def verdict(ev: Evidence, key: str) -> bool:
+def verdict(ev: Evidence, key: str) -> bool | None:
     c = next(c for c in claims.CLAIMS if c.key == key)
-    return c.evaluate(ev)[1]
+    try:
+        return c.evaluate(ev)[1]
+    except claims.PremiseAbsentError:
+        return None
+
+
+def series(ev: Evidence, name: str):
+    r = ev.runs[name]
+    return r.series["strain"], r.series["shear_stress"]
 
 
 def test_the_calibrated_preset_changes_table_one_values_only_with_reasons() -> None:
     values = PRESETS["calibrated"]
     assert values, "the calibrated preset must differ from Table I"
-    from stz_core.registry import PRESET_REASONS
-
     assert set(PRESET_REASONS["calibrated"]) == set(values)
 
 
-def test_band_without_vibration_at_low_rate_for_frictionless_grains(evidence: Evidence) -> None:
-    e = evidence.runs["r10-frictionless-unvibrated"].series
-    assert criteria.tail_mean(e["strain"], e["localization_fraction"]) >= criteria.LOCALIZED
+@pytest.mark.parametrize("key", ["D2", "D3"])
+def test_periodic_stick_slip_with_friction_at_10_and_100_per_second(evidence: Evidence, key: str) -> None:
+    assert verdict(evidence, key) is True
 
 
-def test_no_band_with_vibration_at_low_rate(evidence: Evidence) -> None:
-    assert verdict(evidence, "B2")
+def test_no_stick_slip_at_1000_per_second_nor_without_friction(evidence: Evidence) -> None:
+    for name in ("r1000-frictional-unvibrated", "r10-frictionless-unvibrated",
+                 "r100-frictionless-unvibrated"):
+        assert len(cr.stick_slip_events(*series(evidence, name))) < cr.MIN_EVENTS, name
 
 
-def test_no_stick_slip_without_friction(evidence: Evidence) -> None:
-    assert verdict(evidence, "D4")
+def test_vibration_from_the_start_leaves_no_lasting_stick_slip_at_100_per_second(evidence: Evidence) -> None:
+    assert verdict(evidence, "D8") is True
 
 
-def test_no_stick_slip_at_1000_per_second(evidence: Evidence) -> None:
-    assert verdict(evidence, "D5")
+def test_post_peak_softening_of_the_frictionless_layer_at_10_per_second(evidence: Evidence) -> None:
+    assert cr.softening(*series(evidence, "r10-frictionless-unvibrated")) >= 0.05

@@ -34,10 +34,11 @@ def test_every_amplitude_keeps_the_centre_below_chi_hat_and_every_point_is_valid
 def test_the_softest_machine_is_below_the_linear_critical_stiffness() -> None:
     from stz_core.steady import case_params, linear_stability, steady_states
 
-    p = case_params(resolve("calibrated", {"rho": 0.0}), "frictional-unvibrated")
+    rigid = {"rho": 0.0, "machine_stiffness": 0.0, **study.LAWS["A=0.98,B=1.6"]}
+    p = case_params(resolve("calibrated", rigid), "frictional-unvibrated")
     state = min(steady_states(p, 100.0, "x"), key=lambda s: s.chi)
     stiff = max(linear_stability(p, state, study.STIFFNESS_RATIOS[1]).real)
-    soft = max(linear_stability(p, state, study.STIFFNESS_RATIOS[-1]).real)
+    soft = max(linear_stability(p, state, study.SOFTEST_RATIO).real)
     assert stiff < 0.0 < soft
 
 
