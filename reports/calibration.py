@@ -1,9 +1,8 @@
 """The calibration study: the claims' verdicts for the calibrated preset, for
 each of its changes reverted one at a time, and for the alternatives that were
-considered (other readings of Table I, the interpretation options, and the
-friction change stick-slip would need).
+considered (another reading of Table I's B, the diffusion forms).
 
-Run ``python -m reports.calibration [--quick] [--out FILE]``; it writes a
+Run ``python -m reports.calibration [--quick] [--cells N] [--out FILE]``; it writes a
 Markdown table (default ``reports/calibration.md``).  ``--scan`` runs instead the
 coarse stick-slip scan (friction, loading stiffness, frictional time scale and
 thickness for the two defensible yield laws) into ``reports/stick-slip-scan.md``.  All runs go through the
@@ -45,18 +44,13 @@ def variants() -> list[Variant]:
         out.append(Variant(f"revert {name}", CALIBRATED, {name: REGISTRY[name].default},
                            f"calibrated with `{name}` back at Table I's {REGISTRY[name].default:g}"))
     out += [
-        Variant("B=0.37", "table1", {"B": 0.37},
-                "alternative reading of Table I: B = 0.37 (exponent typo), A as printed"),
+        Variant("B=0.37", CALIBRATED, {"A": REGISTRY["A"].default, "B": 0.37},
+                "alternative reading of Table I: B = 0.37 (exponent typo), A as printed, with the "
+                "calibrated initial state and machine"),
         Variant("diffusion quadratic", CALIBRATED, {"diffusion_form": "quadratic"},
                 "interpretation option: diffusion D0 a^2 tau gdot_pl^2 (the summary equation's form)"),
         Variant("diffusion none", CALIBRATED, {"diffusion_form": "none"},
                 "interpretation option: no compactivity diffusion"),
-        Variant("q imposed", CALIBRATED, {"q_source": "imposed"},
-                "interpretation option: q = tau * imposed rate in exp(-q^2/rho)"),
-        Variant("xi0=0.008", CALIBRATED, {"xi0": 0.008},
-                "not adopted (no source): twice Table I's friction constant"),
-        Variant("xi0=0.015", CALIBRATED, {"xi0": 0.015},
-                "not adopted (no source): about four times Table I's friction constant"),
     ]
     return out
 
@@ -212,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry: run the study and write the table."""
     ap = argparse.ArgumentParser(prog="python -m reports.calibration", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="coarse grid and short strains")
+    ap.add_argument("--cells", type=int, default=None,
+                    help="grid of the study (default: the registry's n_cells), the scenarios' strains")
     ap.add_argument("--out", type=Path, default=Path(__file__).with_name("calibration.md"))
     ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     ap.add_argument("--doc", type=Path, default=Path(__file__).parents[1] / "docs" / "calibration.md",
@@ -229,6 +225,8 @@ def main(argv: list[str] | None = None) -> int:
         text = stick_slip_scan(args.workers, log)
     else:
         res = quick_resolution() if args.quick else full_resolution()
+        if args.cells is not None and not args.quick:
+            res = Resolution("full", args.cells, None, (args.cells // 2, args.cells, 2 * args.cells))
         t0 = time.perf_counter()
         valid, verdicts, rejected = run_study(res, args.workers, log=log)
         text = markdown(res, valid, verdicts, rejected, time.perf_counter() - t0)
