@@ -50,7 +50,7 @@ def test_softer_machine_is_the_stiffness_factor_of_the_stability_analysis():
     st = steady_states(p, 100.0)[0]
     G, L = float(p["shear_modulus"]), float(p["thickness"])
     f = series_modulus(G, 3e9, L) / G
-    rigid = resolve(preset="calibrated", overrides={"rho": 0.0})
+    rigid = resolve(preset="calibrated", overrides={"rho": 0.0, "machine_stiffness": 0.0})
     a = np.sort_complex(linear_stability(p, st))
     b = np.sort_complex(linear_stability(rigid, st, stiffness_factor=f))
     np.testing.assert_allclose(a, b, rtol=1e-12)
