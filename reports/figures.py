@@ -282,7 +282,7 @@ def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
 
     fig = plotting.new_figure(10.0, 6.0)
     axes = fig.subplots(2, len(STICK_SLIP_RUNS), squeeze=False)
-    header = ["run", "event", "strain_peak", "strain_trough", "drop_MPa", "interval_strain"]
+    header = ["run", "kind", "strain", "stress_MPa", "chi_band", "drop_MPa", "interval_strain"]
     rows: list[list[object]] = []
     notes = []
     for j, name in enumerate(STICK_SLIP_RUNS):
@@ -299,6 +299,9 @@ def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
         twin.plot(e[sel], chi_c[sel], color="#e6550d", lw=0.8)
         twin.set_ylabel(f"chi at y = {r.y[centre] * 100:.2f} cm (band)", color="#e6550d")
         ax.set_xlabel("imposed shear strain")
+        nan = float("nan")
+        rows += [[name, "series", float(a), float(b) / 1e6, float(c), nan, nan]
+                 for a, b, c in zip(e[sel], s[sel], chi_c[sel], strict=True)]
         drops = stress_drops(e, s, DROP_THRESHOLD * float(np.max(np.abs(s))))[1:]
         peaks = np.array([d.strain_peak for d in drops])
         sizes = np.array([d.size / 1e6 for d in drops])
@@ -314,8 +317,8 @@ def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
         if sizes.size:
             ax2.legend(fontsize=7)
         for k, d in enumerate(drops):
-            rows.append([name, k + 1, float(d.strain_peak), float(d.strain_trough), float(d.size / 1e6),
-                         float(gaps[k - 1]) if k > 0 else float("nan")])
+            rows.append([name, "event", float(d.strain_peak), nan, nan, float(d.size / 1e6),
+                         float(gaps[k - 1]) if k > 0 else nan])
         notes.append(f"{name}: {sizes.size} events" + (
             f", mean drop {sizes.mean():.3g} MPa, mean interval {gaps.mean():.3g}" if gaps.size else ""))
     _save(fig, folder, "stick-slip")
@@ -325,7 +328,8 @@ def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
                       f"the last {STICK_SLIP_WINDOW:g} of strain: each slip dilates the band, each stick "
                       "phase compacts it (the paper's Figs. 4c and 4g). Bottom: every stick-slip event "
                       "(drops after the first, above 0.5% of the peak): drop size and interval to the "
-                      f"previous event. {'; '.join(notes)}; {_grid_text(ev)}.")
+                      f"previous event. {'; '.join(notes)}; {_grid_text(ev)}. CSV: the drawn series "
+                      "(kind 'series') and events (kind 'event', strain of the peak).")
 
 
 ALL = (steady, stress_strain, compactivity, iv_stress_strain, iv_compactivity, localization, stick_slip,
