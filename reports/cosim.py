@@ -2,60 +2,121 @@
 
 The FMUs are built into a temporary folder with :func:`fmu.build.build` and run
 with :func:`fmu.cosim.cosimulate` (the ``stz cosim`` machinery); this module
-only draws the result in the report's style and writes its CSV.
+only chooses the two loaders, draws the result in the report's style and writes
+its CSV.
+
+The gouge runs without its own machine spring; the loader's spring is the
+preset's ``machine_stiffness`` (a soft machine of k = G/L where the preset is
+rigid), so that a light block is the core's machine-spring option
+(docs/fmu.md, tests/fmu/test_fmu_cosim_spring.py) and a heavy one shows what the
+block's inertia changes.  The light block is critically damped on spring and
+elastic layer (without damping the explicit exchange of a light block rings);
+the heavy one has the same dashpot.
 """
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
 from stz_core import plotting
+from stz_core.registry import DEFAULT_PRESET, PRESETS, resolve
 
 from .figures import FigureInfo, _save, write_table
+
+#: Grid of the co-simulated gouge (coarser than the report's runs: the light block
+#: needs steps of 5e-7 s).
+COSIM_CELLS = 40
+#: Imposed (load-point) strain rate, 1/s, and load-point strain reached.
+COSIM_RATE, COSIM_STRAIN = 100.0, 1.5
+#: The light block: its period in communication steps, and the step, s (it is critically
+#: damped on spring and elastic layer).
+LIGHT_PERIOD_STEPS, LIGHT_STEP = 20, 5e-7
+#: The heavy block: its mass relative to the light one, its period in steps and the step, s;
+#: it has the light block's dashpot, so that only the inertia changes.
+HEAVY_MASS_RATIO, HEAVY_PERIOD_STEPS = 400.0, 40
 
 
 class CosimUnavailableError(RuntimeError):
     """The co-simulation could not be run; the message says why."""
 
 
+def _loaders(k: float, k_total: float, velocity: float) -> dict[str, tuple[dict[str, float], float]]:
+    """The two loaders and their communication steps."""
+    light = k_total * (LIGHT_PERIOD_STEPS * LIGHT_STEP / (2.0 * math.pi)) ** 2
+    damping = 2.0 * math.sqrt(k_total * light)
+    heavy = HEAVY_MASS_RATIO * light
+    heavy_step = 2.0 * math.pi * math.sqrt(heavy / k_total) / HEAVY_PERIOD_STEPS
+    common = {"stiffness": k, "damping": damping, "load_velocity": velocity,
+              "initial_velocity_fraction": k / k_total}
+    return {"light": ({**common, "block_mass": light}, LIGHT_STEP),
+            "heavy": ({**common, "block_mass": heavy}, heavy_step)}
+
+
 def cosim_figure(preset: str, folder: Path, stop_time: float | None = None) -> FigureInfo:
-    """Run the gouge FMU on the spring-block loader FMU with ``preset`` and
-    write ``cosim.png/.svg/.csv`` into ``folder``."""
+    """Run the gouge FMU (``preset``) on a light and on a heavy spring-block loader
+    and write ``cosim.png/.svg/.csv`` into ``folder``."""
     try:
         from fmu.build import build
         from fmu.cosim import CosimError, cosimulate
     except ImportError as exc:  # the fmu package or its dependencies are missing
         raise CosimUnavailableError(f"the fmu package cannot be imported: {exc}") from None
+    p = resolve(preset=preset)
+    # the preset's values but its machine spring, given as values on the printed defaults: the
+    # FMU applies only start values that differ from the registry's defaults, so a preset's
+    # spring could not be set back to 0 (rigid) there
+    own = {k: v for k, v in PRESETS[preset].items() if k != "machine_stiffness"}
+    gouge = {**own, "preset": DEFAULT_PRESET, "n_cells": COSIM_CELLS, "strain_rate": COSIM_RATE,
+             "rho": 0.0}
+    h, G = float(p["thickness"]), float(p["shear_modulus"])
+    k = float(p["machine_stiffness"]) or G / h
+    k_total = k + G / h
+    stop = COSIM_STRAIN / COSIM_RATE if stop_time is None else stop_time
+    runs = {}
     with tempfile.TemporaryDirectory(prefix="stz_report_fmu_") as tmp:
         try:
             built = build(Path(tmp))
-            result = cosimulate(built.gouge, built.loader, {"preset": preset}, {}, stop_time, None)
+            for name, (loader, step) in _loaders(k, k_total, h * COSIM_RATE).items():
+                runs[name] = cosimulate(built.gouge, built.loader, gouge, loader, stop, step)
         except CosimError as exc:
             raise CosimUnavailableError(f"the co-simulation failed: {exc}") from None
-    s = result.series
     fig = plotting.new_figure(9.0, 3.4)
     ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(s["load_position"] * 1e3, s["shear_stress"] / 1e6, color="k", label="gouge shear stress")
-    ax1.plot(s["load_position"] * 1e3, s["spring_stress"] / 1e6, "--", color="#d62728", label="spring stress")
+    colours = {"light": "k", "heavy": "#d62728"}
+    rows = []
+    for name, res in runs.items():
+        s = res.series
+        lv = res.loader_values
+        label = f"{name} block ({lv['block_mass']:.2g} kg/m^2)"
+        ax1.plot(s["load_position"] * 1e3, s["shear_stress"] / 1e6, color=colours[name], lw=0.9, label=label)
+        ax2.plot(s["load_position"] * 1e3, s["velocity"], color=colours[name], lw=0.9, label=label)
+        every = max(1, len(s["time"]) // 2000)  # the CSV keeps about 2000 rows per run
+        for i in range(0, len(s["time"]), every):
+            rows.append((name, *(float(s[c][i]) for c in _COLUMNS)))
+    ax2.axhline(h * COSIM_RATE, color="0.6", lw=0.8, label="load point")
     ax1.set_xlabel("load-point displacement (mm)")
-    ax1.set_ylabel("stress (MPa)")
-    ax1.legend(fontsize=7)
-    ax2.plot(s["time"] * 1e3, s["velocity"], color="k", label="block")
-    ax2.axhline(float(result.loader_values["load_velocity"]), color="0.6", lw=0.8, label="load point")
-    ax2.set_xlabel("time (ms)")
+    ax1.set_ylabel("gouge shear stress (MPa)")
+    ax2.set_xlabel("load-point displacement (mm)")
     ax2.set_ylabel("block velocity (m/s)")
+    ax2.set_yscale("symlog", linthresh=1.0)
+    ax1.legend(fontsize=7)
     ax2.legend(fontsize=7)
     _save(fig, folder, "cosim")
-    names = ["time", "load_position", "position", "velocity", "spring_stress", "shear_stress",
-             "strain", "localization_fraction"]
-    write_table(folder / "cosim.csv", names, list(zip(*(s[n] for n in names), strict=True)))
-    lv = result.loader_values
+    write_table(folder / "cosim.csv", ["block", *_COLUMNS], rows)
+    light, heavy = runs["light"].loader_values, runs["heavy"].loader_values
+    heavy_step = float(runs["heavy"].series["time"][1])
     return FigureInfo(
-        "cosim", "Spring-block co-simulation",
-        f"The gouge FMU (preset `{preset}`) driven by the spring-block loader FMU (stiffness "
-        f"{lv['stiffness']:g} Pa/m, block mass {lv['block_mass']:g} kg/m^2, load velocity "
-        f"{lv['load_velocity']:g} m/s), co-simulated to t = {float(s['time'][-1]):g} s with the "
-        f"fmu package's defaults; left: stresses against load-point displacement, right: block "
-        f"velocity.",
+        "cosim", "Spring-block co-simulation: stick-slip on a soft machine",
+        f"The gouge FMU (preset `{preset}`, {COSIM_CELLS} cells, rho = 0, without its own machine "
+        f"spring) driven at {COSIM_RATE:g}/s by the spring-block loader FMU with stiffness {k:.3g} Pa/m "
+        f"and a dashpot of {light['damping']:.2g} Pa s/m: a light block ({light['block_mass']:.2g} "
+        f"kg/m^2, critically damped, steps of {LIGHT_STEP:g} s), which is the core's machine spring, "
+        f"and a heavy one ({heavy['block_mass']:.2g} kg/m^2, same dashpot, steps of "
+        f"{heavy_step:.2g} s), whose inertia changes the cycles; left: gouge shear stress, right: "
+        f"block velocity, against load-point displacement.",
     )
+
+
+_COLUMNS = ("time", "load_position", "position", "velocity", "spring_stress", "shear_stress",
+            "localization_fraction")

@@ -17,6 +17,7 @@ import numpy as np
 from stz_core.registry import REGISTRY
 from stz_core.run import RunResult
 from stz_core.scenarios import SCENARIOS
+from stz_core.spec import RunSpec
 from stz_core.steady import CASES, SteadyState, default_rates, steady_curves, steady_params
 from stz_core.sweep import compute_point
 
@@ -102,23 +103,22 @@ def variant_values(scenario: str, values: Mapping[str, object]) -> dict[str, obj
     return {k: v for k, v in values.items() if k not in settings}
 
 
-def _compute(job: Job) -> RunResult:
-    scenario, preset, overrides = job
-    return compute_point(scenario, preset, overrides)
-
-
 def run_jobs(jobs: Sequence[Job], workers: int = DEFAULT_WORKERS,
              on_done: Callable[[int, int], None] | None = None) -> list[RunResult]:
-    """Run ``(scenario, preset, overrides)`` jobs on a process pool, in order."""
+    """Run ``(scenario, preset, overrides)`` jobs on a process pool, in order.
+
+    Each job is resolved once, here, before any work; the workers get the resolved
+    runs' dict form (:class:`stz_core.spec.ResolvedRun`) and resolve nothing."""
+    payloads = [RunSpec(s, p, o).resolve().to_dict() for s, p, o in jobs]
     out: list[RunResult] = []
     if workers <= 1:
-        for k, job in enumerate(jobs, 1):
-            out.append(_compute(job))
+        for k, payload in enumerate(payloads, 1):
+            out.append(compute_point(payload))
             if on_done:
                 on_done(k, len(jobs))
         return out
     with ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs)))) as pool:
-        for k, result in enumerate(pool.map(_compute, jobs), 1):
+        for k, result in enumerate(pool.map(compute_point, payloads), 1):
             out.append(result)
             if on_done:
                 on_done(k, len(jobs))

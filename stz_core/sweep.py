@@ -51,21 +51,11 @@ def expand(grids: Mapping[str, Sequence[float | int | str]]) -> list[SweepPoint]
     return [SweepPoint(i, dict(zip(names, c, strict=True))) for i, c in enumerate(combos)]
 
 
-def compute_point(
-    resolved: Mapping[str, object] | str,
-    preset: str | None = None,
-    overrides: Mapping[str, object] | None = None,
-) -> RunResult:
+def compute_point(resolved: Mapping[str, object]) -> RunResult:
     """Run one point given in the dict form of a :class:`~stz_core.spec.ResolvedRun`
     (what travels to the workers; nothing is resolved again).  Pure computation,
     no I/O: the result travels back to the caller, so workers need not share a
-    filesystem with it.
-
-    The former call ``compute_point(scenario, preset, overrides)`` still works
-    and resolves once, here, through :class:`~stz_core.spec.RunSpec`.
-    """
-    if isinstance(resolved, str):
-        return run(RunSpec(resolved, preset, overrides or {}).resolve())
+    filesystem with it."""
     return run(ResolvedRun.from_dict(resolved))
 
 
