@@ -4,13 +4,22 @@ experiment and the check of the master's ``current_time``."""
 from __future__ import annotations
 
 import math
-
-from pythonfmu.default_experiment import DefaultExperiment
+from dataclasses import dataclass
 
 from . import _core
 
 #: Relative tolerance of the check of ``current_time`` against the FMU's own time.
 TIME_TOLERANCE = 1e-10
+
+
+@dataclass(frozen=True)
+class DefaultExperiment:
+    """The attributes pythonfmu and pythonfmu3 read from a slave's default experiment."""
+
+    start_time: float
+    stop_time: float
+    step_size: float
+    tolerance: float
 
 
 def default_experiment() -> DefaultExperiment:
