@@ -79,8 +79,9 @@ def variable_rows(variables: Sequence[Any], info: Mapping[str, VariableInfo]) ->
     return rows
 
 
-def page(title: str, summary_html: str, variables: Sequence[Any], info: Mapping[str, VariableInfo]) -> str:
-    """The whole index.html."""
+def page(title: str, summary_html: str, variables: Sequence[Any], info: Mapping[str, VariableInfo],
+         status_notes: str = STATUS_NOTES, host_requirements: str = HOST_REQUIREMENTS) -> str:
+    """The whole index.html (the notes default to the FMI 2.0 units')."""
     head = ["name", "causality", "type", "unit", "start", "range", "description"]
     body = "".join(
         "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>\n"
@@ -92,7 +93,7 @@ def page(title: str, summary_html: str, variables: Sequence[Any], info: Mapping[
     return (
         f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
         f"</title><style>{_STYLE}</style></head><body>\n<h1>{html.escape(title)}</h1>\n{summary_html}\n"
-        f"<h2>Variables</h2>\n{table}\n{STATUS_NOTES}\n{HOST_REQUIREMENTS}\n</body></html>\n"
+        f"<h2>Variables</h2>\n{table}\n{status_notes}\n{host_requirements}\n</body></html>\n"
     )
 
 

@@ -16,15 +16,12 @@ from typing import Any
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
 from pythonfmu.variables import Integer, Real, ScalarVariable, String
 
+from .shell_base import describe
+
+__all__ = ["describe", "input_variable", "output_variable", "parameter_variable", "string_parameter"]
+
 Getter = Callable[[], Any]
 Setter = Callable[[Any], None]
-
-
-def describe(param: Any) -> str:
-    """One-line description of a parameter for the modelDescription: what it
-    is, the paper's symbol and the allowed range."""
-    symbol = f" ({param.symbol})" if param.symbol else ""
-    return f"{param.description}{symbol}; allowed {param.range_text()}"
 
 
 def parameter_variable(param: Any, getter: Getter, setter: Setter) -> ScalarVariable:

@@ -87,6 +87,13 @@ class InitializationRefused(Exception):  # noqa: N818
     (the binary turns it into a fatal status; see the module docstring)."""
 
 
+def describe(param: Any) -> str:
+    """One-line description of a parameter for the modelDescription: what it
+    is, the paper's symbol and the allowed range (both FMI versions)."""
+    symbol = f" ({param.symbol})" if param.symbol else ""
+    return f"{param.description}{symbol}; allowed {param.range_text()}"
+
+
 def escape_percent(message: str) -> str:
     """``message`` as a printf format that prints ``message``."""
     return message.replace("%", "%%")

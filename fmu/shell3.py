@@ -1,0 +1,174 @@
+"""The FMI 3.0 binding of the shell (pythonfmu3 0.3).
+
+The behaviour is :class:`fmu.shell_base.ShellBase`, the same as the FMI 2.0
+slaves'; this module supplies pythonfmu3's base class, status enumeration and
+variable classes, and the FMI 3.0 entry points.
+
+What pythonfmu3 0.3.4's binary can return.  ``fmi3DoStep`` returns the
+``status`` of the object ``do_step`` returns, so a step refused because of the
+model (a bad input, a solver failure) returns ``fmi3Discard`` and a caller's
+mistake at ``fmi3DoStep`` (called outside step mode, a ``currentCommunicationPoint``
+that is not the FMU's time, a step size that is not positive) returns
+``fmi3Error``.  Every other entry point returns ``fmi3OK`` when the Python
+method returns and ``fmi3Fatal`` when it raises, with the same use-after-free
+as pythonfmu 0.7 (see :mod:`fmu.shell_base`); so there, as in FMI 2.0, a
+refused call returns ``fmi3OK`` with a message logged with status
+``fmi3Error`` and changes nothing.
+
+The binary does not pass ``startTime`` of ``fmi3EnterInitializationMode`` to
+Python, so the FMU's clock starts at 0 and a master must start there too.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
+
+from pythonfmu3 import Fmi3Slave
+from pythonfmu3.enums import Fmi3Status
+from pythonfmu3.fmi3slave import Fmi3StepResult
+from pythonfmu3.variables import Boolean, Float64, Int32, Int64, String, UInt64
+
+from . import fmi3_variables
+from .shell_base import Refusal, ShellBase
+
+
+def _uint64(value: Any) -> ctypes.c_uint64:
+    return value if isinstance(value, ctypes.c_uint64) else ctypes.c_uint64(int(value))
+
+
+#: The FMI 3.0 value types the binary calls: variable class, conversion and
+#: the value a getter reports for a refused reference (UInt64 values go back
+#: as ctypes.c_uint64, which the binary reads through ``.value``).
+_TYPES: Mapping[str, tuple[type, Callable[[Any], Any], Any]] = {
+    "Float64": (Float64, float, math.nan),
+    "Int32": (Int32, int, 0),
+    "Int64": (Int64, int, 0),
+    "UInt64": (UInt64, _uint64, ctypes.c_uint64(0)),
+    "Boolean": (Boolean, bool, False),
+    "String": (String, str, ""),
+}
+
+#: Descriptive class attributes of a slave that pythonfmu3 hides behind instance attributes.
+_ATTRIBUTES = ("author", "description", "license", "version", "copyright", "default_experiment")
+
+
+class FmuShell3(ShellBase, Fmi3Slave):
+    """Shared FMI 3.0 co-simulation behaviour (see :mod:`fmu.shell_base`)."""
+
+    FMI: ClassVar[str] = "fmi3"
+    STATUS: ClassVar[Any] = Fmi3Status
+    TYPES: ClassVar[Mapping[str, tuple[type, Callable[[Any], Any], Any]]] = _TYPES
+    VARIABLES: ClassVar[Any] = fmi3_variables
+    BINARY_FOLDER: ClassVar[str] = "x86_64-linux"
+    CALL_NAMES: ClassVar[Mapping[str, str]] = {
+        "GetFMUstate": "fmi3GetFMUState",
+        "SetFMUstate": "fmi3SetFMUState",
+        "SetupExperiment": "fmi3EnterInitializationMode",
+    }
+    #: Upper bound of any array's length; getters pad their answer to it (see
+    #: :meth:`get_float64`).  The slave sets it from its structural parameter's range.
+    MAX_ARRAY_LENGTH: ClassVar[int] = 1
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        # pythonfmu3's base sets these as instance attributes (None), which
+        # would hide the slave's class attributes from to_xml
+        for name in _ATTRIBUTES:
+            value = getattr(type(self), name, None)
+            if value is not None:
+                setattr(self, name, value)
+        self.register_variable(fmi3_variables.independent_time(lambda: self._time))
+
+    def refusal_status(self, refusal: Refusal) -> str:
+        """A refused step is logged as a discard, everything else as an error."""
+        return "discard" if refusal.discard else refusal.status
+
+    # ---------------------------------------------------------------- getters and setters
+    def _get_padded(self, kind: str, vrs: list[int]) -> list[Any]:
+        """The values of ``vrs``; with an array among them, padded at the end.
+
+        The binary copies as many values as the master's ``nValues`` from the
+        list, without checking its length; a master that sizes an array by
+        its structural parameter's start value (fmpy 0.3 does) rather than the
+        value set would read past the end, which leaves a Python error set
+        inside the binary.  Padding to the longest array any valid structural
+        parameter allows keeps that read inside the list; the values past the
+        arrays' true lengths are the type's placeholder (NaN for Float64).
+        """
+        out = self._get(kind, vrs)
+        n_arrays = sum(1 for vr in vrs
+                       if type(vr) is int and getattr(self.vars.get(vr), "dimensions", None))
+        if n_arrays:
+            out.extend([self.TYPES[kind][2]] * (n_arrays * self.MAX_ARRAY_LENGTH))
+        return out
+
+    def get_float64(self, vrs: list[int]) -> list[float]:
+        """fmi3GetFloat64 (arrays element by element); a refused reference reads NaN and logs why."""
+        return self._guard("fmi3GetFloat64", lambda: self._get_padded("Float64", vrs), [math.nan] * len(vrs))
+
+    def get_int32(self, vrs: list[int]) -> list[int]:
+        """fmi3GetInt32; a refused reference reads 0 and logs why."""
+        return self._guard("fmi3GetInt32", lambda: self._get("Int32", vrs), [0] * len(vrs))
+
+    def get_int64(self, vrs: list[int]) -> list[int]:
+        """fmi3GetInt64 (the slaves have no Int64 variables); logs why."""
+        return self._guard("fmi3GetInt64", lambda: self._get("Int64", vrs), [0] * len(vrs))
+
+    def get_uint64(self, vrs: list[int]) -> list[Any]:
+        """fmi3GetUInt64 (the slaves have no UInt64 variables); logs why."""
+        return self._guard("fmi3GetUInt64", lambda: self._get("UInt64", vrs),
+                           [ctypes.c_uint64(0) for _ in vrs])
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        """fmi3GetBoolean (the slaves have no Boolean variables); logs why."""
+        return self._guard("fmi3GetBoolean", lambda: self._get("Boolean", vrs), [False] * len(vrs))
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        """fmi3GetString; a refused reference reads "" and logs why."""
+        return self._guard("fmi3GetString", lambda: self._get("String", vrs), [""] * len(vrs))
+
+    def set_float64(self, vrs: list[int], values: list[float]) -> None:
+        """fmi3SetFloat64 of inputs and (before initialization) parameters; refused as a whole otherwise."""
+        self._set("Float64", vrs, values)
+
+    def set_int32(self, vrs: list[int], values: list[int]) -> None:
+        """fmi3SetInt32, as :meth:`set_float64`."""
+        self._set("Int32", vrs, values)
+
+    def set_int64(self, vrs: list[int], values: list[int]) -> None:
+        """fmi3SetInt64, as :meth:`set_float64`."""
+        self._set("Int64", vrs, values)
+
+    def set_uint64(self, vrs: list[int], values: list[int]) -> None:
+        """fmi3SetUInt64, as :meth:`set_float64`."""
+        self._set("UInt64", vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        """fmi3SetBoolean, as :meth:`set_float64`."""
+        self._set("Boolean", vrs, values)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        """fmi3SetString, as :meth:`set_float64`."""
+        self._set("String", vrs, values)
+
+    # ---------------------------------------------------------------- stepping
+    def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:
+        """One communication step: fmi3OK; fmi3Discard when the model refuses
+        the step (bad input, solver failure); fmi3Error for a caller's mistake.
+        The state is unchanged unless the status is OK."""
+        refusal = self._do_step(current_time, step_size)
+        if refusal is None:
+            return Fmi3StepResult(status=Fmi3Status.ok)
+        return Fmi3StepResult(status=Fmi3Status.discard if refusal.discard else Fmi3Status.error)
+
+    # pythonfmu3 calls these only for model exchange; a co-simulation slave has none
+    def get_number_of_event_indicators(self) -> int:
+        """No event indicators."""
+        return 0
+
+    def get_number_of_continuous_states(self) -> int:
+        """No continuous states exposed (the FMU is co-simulation only)."""
+        return 0
