@@ -63,6 +63,7 @@ class FmuShell3(ShellBase, Fmi3Slave):
     TYPES: ClassVar[Mapping[str, tuple[type, Callable[[Any], Any], Any]]] = _TYPES
     VARIABLES: ClassVar[Any] = fmi3_variables
     BINARY_FOLDER: ClassVar[str] = "x86_64-linux"
+    PRINTF_LOGGER: ClassVar[bool] = False
     CALL_NAMES: ClassVar[Mapping[str, str]] = {
         "GetFMUstate": "fmi3GetFMUState",
         "SetFMUstate": "fmi3SetFMUState",

@@ -28,10 +28,10 @@ extra release is balanced, the instance stays intact, exitInitializationMode
 returns a fatal status (an exception in fmpy) and freeing the instance remains
 safe.  A master therefore cannot mistake refused parameters for a finished run.
 
-Messages reach the master through its logger, which FMI defines as a printf
-format; the binaries pass them unformatted, so every ``%`` is doubled here (a
-``%s`` in a logged value would otherwise make fmpy's logger read arbitrary
-memory).
+Messages reach the master through its logger, which FMI 2.0 defines as a
+printf format; pythonfmu passes them unformatted, so every ``%`` is doubled
+for FMI 2.0 (a ``%s`` in a logged value would otherwise make fmpy's logger
+read arbitrary memory).  FMI 3.0's message is plain text and is passed as it is.
 """
 
 from __future__ import annotations
@@ -125,6 +125,9 @@ class ShellBase:
     BINARY_FOLDER: ClassVar[str] = "linux64"
     #: Parameters registered as FMI 3.0 structural parameters (array sizes).
     STRUCTURAL: ClassVar[frozenset[str]] = frozenset()
+    #: Whether the master's logger reads messages as printf formats (FMI 2.0
+    #: does; FMI 3.0's message is plain text).
+    PRINTF_LOGGER: ClassVar[bool] = True
     #: FMI function names that are not ``FMI + key`` (the binding sets them).
     CALL_NAMES: ClassVar[Mapping[str, str]] = {}
 
@@ -209,7 +212,8 @@ class ShellBase:
         ``status`` is a member of STATUS or its name."""
         if status is None or isinstance(status, str):
             status = getattr(self.STATUS, status or "ok")
-        super().log(escape_percent(str(msg)), status, category)  # type: ignore[misc]
+        text = escape_percent(str(msg)) if self.PRINTF_LOGGER else str(msg)
+        super().log(text, status, category)  # type: ignore[misc]
 
     def _guard(self, call: str, body: Callable[[], T], fallback: T) -> T:
         """``body()``, or ``fallback`` with a logged message if it raises:
@@ -416,7 +420,7 @@ class ShellBase:
             return
         for obj in (self, self.log_queue, type(self)):  # what the binary's cleanPyObject releases
             incref(obj)
-        raise InitializationRefused(escape_percent(message))
+        raise InitializationRefused(escape_percent(message) if self.PRINTF_LOGGER else message)
 
     # ---------------------------------------------------------------- FMU state
     def _get_fmu_state(self) -> dict[str, Any]:
