@@ -16,7 +16,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register ``fmu build`` and ``cosim``."""
     p = sub.add_parser("fmu", help="FMI co-simulation units of the gouge layer")
     fsub = p.add_subparsers(dest="fmu_command", required=True, metavar="FMU_COMMAND")
-    b = fsub.add_parser("build", help="build StzGouge.fmu, SpringBlockLoader.fmu and the SSP file")
+    b = fsub.add_parser("build", help="build StzGouge.fmu, SpringBlockLoader.fmu, the SSP file and the "
+                                      "FMI 3.0 StzGouge3.fmu")
     b.add_argument("--out", type=Path, default=Path("dist"), metavar="DIR",
                    help="output folder (default: dist); other files in it are kept")
     b.set_defaults(func=cmd_build)
@@ -51,7 +52,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     from .build import build
 
     result = build(args.out)
-    for path in (result.gouge, result.loader, result.ssp):
+    for path in (result.gouge, result.loader, result.ssp, result.gouge3):
         print(path)
     return 0
 

@@ -137,8 +137,9 @@ def test_libcosimpy_gives_the_same_answer_as_fmpy(fmus):
 def test_cli_build_writes_both_fmus_and_the_ssp(tmp_path, capsys):
     assert main(["fmu", "build", "--out", str(tmp_path / "dist")]) == 0
     names = {p.name for p in (tmp_path / "dist").iterdir()}
-    assert names == {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGougeSpringBlock.ssp"}
-    assert "StzGouge.fmu" in capsys.readouterr().out
+    assert names == {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGougeSpringBlock.ssp", "StzGouge3.fmu"}
+    printed = capsys.readouterr().out
+    assert "StzGouge.fmu" in printed and "StzGouge3.fmu" in printed
 
 
 def test_cli_cosim_writes_csv_and_figure(tmp_path):
