@@ -24,6 +24,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 
 from . import fmi_variables
 from .shell_base import (
+    _RELEASERS,  # noqa: F401  (the exit guard's registry; probe_fmu_exit.py clears it)
     UNREADABLE_STATE,
     InitializationRefused,
     ParameterError,
