@@ -16,6 +16,7 @@ import pytest
 from fmu3_fixtures import fmu3_fixture, step_core_profiles  # noqa: F401  (fixtures)
 from fmu_fixtures import OUTPUT_NAMES
 
+from fmu.host3 import load3
 from stz_core.registry import resolve
 
 N_CELLS = 6
@@ -114,3 +115,37 @@ def test_a_getter_of_a_type_the_binary_lacks_aborts_the_host(fmu3):
     assert done.stdout.split() == ["loaded"]
     assert done.returncode == -6  # SIGABRT
     assert "fmi3GetFloat32 not implemented" in done.stderr
+
+
+def test_n_cells_set_in_configuration_mode_sizes_the_arrays(fmu3):
+    """The FMI 3.0 way to set a structural parameter: in configuration mode."""
+    p = resolve(overrides={"n_cells": N_CELLS})
+    s = load3(fmu3, "configuration", initialize=False)
+    try:
+        s.fmu.enterConfigurationMode()
+        s.set({"n_cells": N_CELLS})
+        s.fmu.exitConfigurationMode()
+        s.fmu.enterInitializationMode()
+        s.fmu.exitInitializationMode()
+        s.fmu.doStep(0.0, DT)
+        assert s.size("chi") == N_CELLS
+        chi = np.array(s.get_array("chi"))
+    finally:
+        s.close()
+    np.testing.assert_allclose(chi, step_core_profiles(p, [DT])["chi"][1], rtol=1e-10)
+
+
+def test_a_percent_in_a_logged_value_reaches_the_log_as_it_is(fmu3):
+    """FMI 3.0 messages are plain text: a preset named "%s%n" is named in the
+    refusal as it is, and the host (fresh process) exits normally."""
+    script = textwrap.dedent(f"""
+        from fmu.host import InitializationError
+        from fmu.host3 import load3
+        try:
+            load3({str(fmu3)!r}, "percent", {{"preset": "%s%n"}})
+        except InitializationError as exc:
+            print(exc)
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "'%s%n'" in done.stdout and "%%" not in done.stdout
