@@ -4,6 +4,14 @@
 ``resources/``.  The loader's ``strain_rate`` drives the gouge and the
 gouge's ``shear_stress`` resists the block.  The file is readable by
 ``fmpy.ssp.simulate_ssp`` (which validates it against the SSP 1.0 schema).
+
+It also carries ``resources/StickSlip.ssv``, a parameter set under which the
+gouge sticks and slips on the loader: the calibrated preset's machine spring as
+the loader's spring and a light, critically damped block (the core's
+``machine_stiffness`` in the light-block limit).  The system binds no parameter
+set, so by default it runs with the FMUs' defaults; fmpy applies the set with
+``simulate_ssp(ssp, step_size=STICK_SLIP_STEP,
+parameter_set=read_ssv(ssp, resource=STICK_SLIP_SSV))``.
 """
 
 from __future__ import annotations
@@ -14,10 +22,17 @@ from collections.abc import Sequence
 from pathlib import Path
 
 SSP_NAME = "StzGougeSpringBlock.ssp"
+#: The stick-slip parameter set inside the SSP, and the communication step it is made for, s.
+STICK_SLIP_SSV = "resources/StickSlip.ssv"
+STICK_SLIP_STEP = 5e-7
+#: Grid and vibration of the stick-slip set's gouge, and the imposed (load-point) rate, 1/s.
+STICK_SLIP_GOUGE = {"n_cells": 30, "rho": 0.0}
+STICK_SLIP_RATE = 100.0
 
 _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
 
 #: (component, FMU file, connectors as (name, kind, unit)).
@@ -80,6 +95,38 @@ def system_structure(stop_time: float, units: dict[str, dict[str, int]]) -> byte
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def stick_slip_parameters() -> dict[str, float | int | str]:
+    """``component.variable`` -> value of the stick-slip set (see the module doc)."""
+    from ._core import registry
+    from .cosim import light_block, without_machine_spring
+
+    # the FMU's preset is the default one already (and fmpy's SSP master sets no strings)
+    gouge = {k: v for k, v in without_machine_spring("calibrated").items() if k != "preset"}
+    gouge.update(STICK_SLIP_GOUGE)
+    params = registry.resolve(preset="calibrated", overrides=STICK_SLIP_GOUGE)
+    loader = light_block(float(params["machine_stiffness"]), params, STICK_SLIP_STEP)
+    loader["load_velocity"] = float(params["thickness"]) * STICK_SLIP_RATE
+    return {**{f"gouge.{k}": v for k, v in gouge.items()}, **{f"loader.{k}": v for k, v in loader.items()}}
+
+
+def parameter_values(name: str, values: dict[str, float | int | str]) -> bytes:
+    """An SSV 1.0 parameter set document."""
+    ET.register_namespace("ssv", _NS["ssv"])
+    v = f"{{{_NS['ssv']}}}"
+    root = ET.Element(f"{v}ParameterSet", {"version": "1.0", "name": name})
+    params = ET.SubElement(root, f"{v}Parameters")
+    for key, value in values.items():
+        p = ET.SubElement(params, f"{v}Parameter", {"name": key})
+        if isinstance(value, str):
+            ET.SubElement(p, f"{v}String", {"value": value})
+        elif isinstance(value, int):
+            ET.SubElement(p, f"{v}Integer", {"value": str(value)})
+        else:
+            ET.SubElement(p, f"{v}Real", {"value": repr(float(value))})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
 def write_ssp(out_dir: Path, fmus: Sequence[Path], stop_time: float,
               units: dict[str, dict[str, int]]) -> Path:
     """Write ``out_dir/StzGougeSpringBlock.ssp`` with the FMUs ``fmus`` inside."""
@@ -89,4 +136,5 @@ def write_ssp(out_dir: Path, fmus: Sequence[Path], stop_time: float,
         zf.writestr("SystemStructure.ssd", system_structure(stop_time, units))
         for _name, source, _ in COMPONENTS:
             zf.write(by_name[source], f"resources/{source}")
+        zf.writestr(STICK_SLIP_SSV, parameter_values("StickSlip", stick_slip_parameters()))
     return path

@@ -21,7 +21,7 @@ import tempfile
 from pathlib import Path
 
 from stz_core import plotting
-from stz_core.registry import DEFAULT_PRESET, PRESETS, resolve
+from stz_core.registry import resolve
 
 from .figures import FigureInfo, _save, write_table
 
@@ -42,16 +42,15 @@ class CosimUnavailableError(RuntimeError):
     """The co-simulation could not be run; the message says why."""
 
 
-def _loaders(k: float, k_total: float, velocity: float) -> dict[str, tuple[dict[str, float], float]]:
+def _loaders(k: float, params, velocity: float) -> dict[str, tuple[dict[str, float], float]]:
     """The two loaders and their communication steps."""
-    light = k_total * (LIGHT_PERIOD_STEPS * LIGHT_STEP / (2.0 * math.pi)) ** 2
-    damping = 2.0 * math.sqrt(k_total * light)
-    heavy = HEAVY_MASS_RATIO * light
-    heavy_step = 2.0 * math.pi * math.sqrt(heavy / k_total) / HEAVY_PERIOD_STEPS
-    common = {"stiffness": k, "damping": damping, "load_velocity": velocity,
-              "initial_velocity_fraction": k / k_total}
-    return {"light": ({**common, "block_mass": light}, LIGHT_STEP),
-            "heavy": ({**common, "block_mass": heavy}, heavy_step)}
+    from fmu.cosim import light_block
+
+    light = {**light_block(k, params, LIGHT_STEP, LIGHT_PERIOD_STEPS), "load_velocity": velocity}
+    heavy_mass = HEAVY_MASS_RATIO * light["block_mass"]
+    k_total = k / light["initial_velocity_fraction"]
+    heavy_step = 2.0 * math.pi * math.sqrt(heavy_mass / k_total) / HEAVY_PERIOD_STEPS
+    return {"light": (light, LIGHT_STEP), "heavy": ({**light, "block_mass": heavy_mass}, heavy_step)}
 
 
 def cosim_figure(preset: str, folder: Path, stop_time: float | None = None) -> FigureInfo:
@@ -59,25 +58,20 @@ def cosim_figure(preset: str, folder: Path, stop_time: float | None = None) -> F
     and write ``cosim.png/.svg/.csv`` into ``folder``."""
     try:
         from fmu.build import build
-        from fmu.cosim import CosimError, cosimulate
+        from fmu.cosim import CosimError, cosimulate, without_machine_spring
     except ImportError as exc:  # the fmu package or its dependencies are missing
         raise CosimUnavailableError(f"the fmu package cannot be imported: {exc}") from None
-    p = resolve(preset=preset)
-    # the preset's values but its machine spring, given as values on the printed defaults: the
-    # FMU applies only start values that differ from the registry's defaults, so a preset's
-    # spring could not be set back to 0 (rigid) there
-    own = {k: v for k, v in PRESETS[preset].items() if k != "machine_stiffness"}
-    gouge = {**own, "preset": DEFAULT_PRESET, "n_cells": COSIM_CELLS, "strain_rate": COSIM_RATE,
+    p = resolve(preset=preset, overrides={"machine_stiffness": 0.0})
+    gouge = {**without_machine_spring(preset), "n_cells": COSIM_CELLS, "strain_rate": COSIM_RATE,
              "rho": 0.0}
     h, G = float(p["thickness"]), float(p["shear_modulus"])
-    k = float(p["machine_stiffness"]) or G / h
-    k_total = k + G / h
+    k = float(resolve(preset=preset)["machine_stiffness"]) or G / h
     stop = COSIM_STRAIN / COSIM_RATE if stop_time is None else stop_time
     runs = {}
     with tempfile.TemporaryDirectory(prefix="stz_report_fmu_") as tmp:
         try:
             built = build(Path(tmp))
-            for name, (loader, step) in _loaders(k, k_total, h * COSIM_RATE).items():
+            for name, (loader, step) in _loaders(k, p, h * COSIM_RATE).items():
                 runs[name] = cosimulate(built.gouge, built.loader, gouge, loader, stop, step)
         except CosimError as exc:
             raise CosimUnavailableError(f"the co-simulation failed: {exc}") from None
