@@ -1,50 +1,96 @@
-"""Wall time of `stz report`: the quick report with 1 and 2 worker processes
-(side by side, median of repeats), and optionally one full report.
+"""Wall time of `stz report` and of the calibration study, for one source tree or
+for two side by side (e.g. before and after a change of the core).
 
-    python benchmarks/bench_reports.py [--repeats 3] [--full]
+Each job runs as a fresh process (``python -m stz_core.cli report ...`` or
+``python -m reports.calibration ...``) with ``PYTHONPATH`` set to the tree,
+into a throw-away folder, so the repository's ``reports/`` is never written.
+Trees and repeats are interleaved (the order of the trees alternates), so that
+both see the same machine load; medians and the ratio of the medians are
+printed as Markdown for docs/benchmarks.md (section "Reports").  One untimed
+``stz report --quick`` per tree first loads (or compiles) numba's cache and
+fills the byte-code caches, so the timed runs are later processes.
 
-Prints a Markdown table for docs/benchmarks.md (section "Reports").
+    python benchmarks/bench_reports.py [--before DIR] [--repeats 3] [--workers 2]
+                                       [--full] [--calibration]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from reports.build import build_report
-from reports.runs import full_resolution, quick_resolution
+HERE_TREE = Path(__file__).resolve().parents[1]
 
 
-def timed(res, workers: int) -> float:
-    """Seconds for one report build into a throw-away folder (no co-simulation)."""
+def command(job: str, out: Path, workers: int) -> list[str]:
+    """The command line of one job, writing only below ``out``."""
+    if job == "calibration --quick":
+        return [sys.executable, "-m", "reports.calibration", "--quick", "--workers", str(workers),
+                "--out", str(out / "calibration.md")]
+    args = [sys.executable, "-m", "stz_core.cli", "report", "--out", str(out / "report"),
+            "--workers", str(workers)]
+    return args + (["--quick"] if job == "report --quick" else [])
+
+
+def timed(tree: Path, job: str, workers: int, timeout: float) -> float:
+    """Wall seconds of one job run from ``tree`` in a fresh process."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
     with tempfile.TemporaryDirectory(prefix="bench_report_") as tmp:
         t0 = time.perf_counter()
-        build_report(Path(tmp), res, workers=workers, cosim=False)
-        return time.perf_counter() - t0
+        done = subprocess.run(command(job, Path(tmp), workers), env=env, cwd=tmp, timeout=timeout,
+                              capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise SystemExit(f"{job} from {tree} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return wall
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--full", action="store_true", help="also time one full report (minutes)")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", type=Path, default=None,
+                    help="a second source tree (e.g. a worktree of an older commit) timed side by side")
+    ap.add_argument("--repeats", type=int, default=3, help="repeats of stz report --quick")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--full", action="store_true", help="also one full `stz report` per tree (minutes)")
+    ap.add_argument("--calibration", action="store_true",
+                    help="also `python -m reports.calibration --quick`, --repeats times per tree")
+    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds allowed for one job")
     args = ap.parse_args()
-    rows = []
-    quick = {w: [] for w in (1, 2)}
-    for _ in range(args.repeats):
-        for w in (1, 2):  # interleaved, so both see the same machine load
-            quick[w].append(timed(quick_resolution(), w))
-    m1, m2 = statistics.median(quick[1]), statistics.median(quick[2])
-    rows.append(f"| quick, 1 worker | {m1:.1f} | {args.repeats} |")
-    rows.append(f"| quick, 2 workers | {m2:.1f} | {args.repeats} |")
+    trees = {"after": HERE_TREE}
+    if args.before is not None:
+        trees = {"before": args.before.resolve(), **trees}
+    jobs = [("report --quick", args.repeats)]
+    if args.calibration:
+        jobs.append(("calibration --quick", args.repeats))
     if args.full:
-        rows.append(f"| full, 2 workers | {timed(full_resolution(), 2):.1f} | 1 |")
-    print("| report | median wall time (s) | repeats |")
-    print("|---|---|---|")
-    print("\n".join(rows))
-    print(f"\nspeed-up of 2 workers over 1 (quick): {m1 / m2:.2f}x")
+        jobs.append(("report (full)", 1))
+    for tree in trees.values():  # untimed: caches
+        timed(tree, "report --quick", args.workers, args.timeout)
+    walls: dict[tuple[str, str], list[float]] = {}
+    for job, repeats in jobs:
+        for i in range(repeats):
+            order = list(trees.items()) if i % 2 == 0 else list(trees.items())[::-1]
+            for label, tree in order:
+                w = timed(tree, job, args.workers, args.timeout)
+                walls.setdefault((job, label), []).append(w)
+                print(f"{job} [{label}] {w:.1f} s", file=sys.stderr, flush=True)
+    labels = list(trees)
+    print(f"| job ({args.workers} workers) | " + " | ".join(f"{lb} (s)" for lb in labels)
+          + (" | before / after |" if len(labels) == 2 else "") + " repeats | each |")
+    print("|---" * (len(labels) + 2 + (len(labels) == 2)) + "|")
+    for job, repeats in jobs:
+        med = [statistics.median(walls[job, lb]) for lb in labels]
+        each = "; ".join(", ".join(f"{w:.1f}" for w in walls[job, lb]) for lb in labels)
+        ratio = f" {med[0] / med[1]:.2f}x |" if len(labels) == 2 else ""
+        print(f"| {job} | " + " | ".join(f"{m:.1f}" for m in med) + f" |{ratio} {repeats} | {each} |")
+    for label, tree in trees.items():
+        print(f"\n{label}: {tree}")
 
 
 if __name__ == "__main__":
