@@ -8,10 +8,12 @@ Trees and repeats are interleaved (the order of the trees alternates), so that
 both see the same machine load; medians and the ratio of the medians are
 printed as Markdown for docs/benchmarks.md (section "Reports").  One untimed
 ``stz report --quick`` per tree first loads (or compiles) numba's cache and
-fills the byte-code caches, so the timed runs are later processes.
+fills the byte-code caches, so the timed runs are later processes (left out
+with ``--skip-quick``, for caches already filled).
 
     python benchmarks/bench_reports.py [--before DIR] [--repeats 3] [--workers 2]
-                                       [--full] [--calibration]
+                                       [--full] [--calibration] [--full-calibration]
+                                       [--skip-quick]
 """
 
 from __future__ import annotations
@@ -30,9 +32,12 @@ HERE_TREE = Path(__file__).resolve().parents[1]
 
 def command(job: str, out: Path, workers: int) -> list[str]:
     """The command line of one job, writing only below ``out``."""
-    if job == "calibration --quick":
-        return [sys.executable, "-m", "reports.calibration", "--quick", "--workers", str(workers),
-                "--out", str(out / "calibration.md")]
+    if job.startswith("calibration"):
+        doc = out / "doc.md"  # the full study updates a table in this document: an empty one here
+        doc.write_text("")
+        return [sys.executable, "-m", "reports.calibration", "--workers", str(workers),
+                "--out", str(out / "calibration.md"), "--doc", str(doc)] + (
+                    ["--quick"] if job == "calibration --quick" else [])
     args = [sys.executable, "-m", "stz_core.cli", "report", "--out", str(out / "report"),
             "--workers", str(workers)]
     return args + (["--quick"] if job == "report --quick" else [])
@@ -60,17 +65,22 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="also one full `stz report` per tree (minutes)")
     ap.add_argument("--calibration", action="store_true",
                     help="also `python -m reports.calibration --quick`, --repeats times per tree")
+    ap.add_argument("--full-calibration", action="store_true",
+                    help="also one full calibration study per tree (many minutes)")
+    ap.add_argument("--skip-quick", action="store_true", help="leave out stz report --quick")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds allowed for one job")
     args = ap.parse_args()
     trees = {"after": HERE_TREE}
     if args.before is not None:
         trees = {"before": args.before.resolve(), **trees}
-    jobs = [("report --quick", args.repeats)]
+    jobs = [] if args.skip_quick else [("report --quick", args.repeats)]
     if args.calibration:
         jobs.append(("calibration --quick", args.repeats))
     if args.full:
         jobs.append(("report (full)", 1))
-    for tree in trees.values():  # untimed: caches
+    if args.full_calibration:
+        jobs.append(("calibration (full)", 1))
+    for tree in trees.values() if not args.skip_quick else ():  # untimed: caches
         timed(tree, "report --quick", args.workers, args.timeout)
     walls: dict[tuple[str, str], list[float]] = {}
     for job, repeats in jobs:
@@ -81,9 +91,11 @@ def main() -> None:
                 walls.setdefault((job, label), []).append(w)
                 print(f"{job} [{label}] {w:.1f} s", file=sys.stderr, flush=True)
     labels = list(trees)
-    print(f"| job ({args.workers} workers) | " + " | ".join(f"{lb} (s)" for lb in labels)
-          + (" | before / after |" if len(labels) == 2 else "") + " repeats | each |")
-    print("|---" * (len(labels) + 2 + (len(labels) == 2)) + "|")
+    columns = [f"job ({args.workers} workers)", *(f"{lb} (s)" for lb in labels)]
+    columns += ["before / after"] if len(labels) == 2 else []
+    columns += ["repeats", "each"]
+    print("| " + " | ".join(columns) + " |")
+    print("|---" * len(columns) + "|")
     for job, repeats in jobs:
         med = [statistics.median(walls[job, lb]) for lb in labels]
         each = "; ".join(", ".join(f"{w:.1f}" for w in walls[job, lb]) for lb in labels)
