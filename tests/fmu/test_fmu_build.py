@@ -195,3 +195,22 @@ def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_pat
     ref = step_core(resolve(overrides={"n_cells": 30}), np.arange(6) * 1e-4, steps=[1e-4] * 5)
     for value, name in zip(got, OUTPUT_NAMES, strict=True):
         assert_close([value], ref[name][-1:], 1e-10, name)
+
+
+def test_a_second_instance_with_the_other_engine_after_the_first_was_freed(fmus, tmp_path):
+    """A host that frees an instance (its extracted folder deleted) and instantiates the FMU
+    again with the other engine: the vendored core must not import from the deleted folder."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(Path(host.__file__).parents[1])!r})
+        from fmu import host
+        for engine in ("compiled", "scipy", "compiled"):
+            s = host.load({str(fmus.gouge)!r}, engine, {{"n_cells": 12, "engine": engine}})
+            s.fmu.doStep(0.0, 1e-4)
+            print(engine, s.get_reals(["shear_stress"])[0])
+            s.close()
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    values = [float(line.split()[1]) for line in done.stdout.strip().splitlines()[-3:]]
+    assert values[0] == values[2] and values[1] == pytest.approx(values[0], rel=1e-6)
