@@ -81,7 +81,7 @@ def initial_state(model: Model, p: Mapping[str, Any]) -> np.ndarray:
 
 def rates(model: Model, chi: Any, mu: Any, strain_rate: float, rho: float):
     """dchi/dt per cell, dmu/dt, the mean plastic rate and the cell plastic rates."""
-    lr = local_rates(chi, mu, rho=rho, strain_rate=strain_rate, c=model.constants, tau=model.tau)
+    lr = local_rates(chi, mu, strain_rate, rho, model.constants, model.tau)
     dchi = lr.chi_rate
     if model.diffusion_form != "none" and model.D0a2 > 0.0:
         D = face_diffusivity(lr.gdot_pl, model.diffusion_form, model.D0a2, model.tau)
@@ -167,5 +167,5 @@ def plastic_rates(model: Model, xs: np.ndarray, strain_rate: Any, rho: Any) -> n
     k = xs.shape[0]
     g = np.broadcast_to(np.asarray(strain_rate, dtype=float), (k,))[:, None]
     r = np.broadcast_to(np.asarray(rho, dtype=float), (k,))[:, None]
-    lr = local_rates(xs[:, :n], xs[:, n : n + 1], rho=r, strain_rate=g, c=model.constants, tau=model.tau)
+    lr = local_rates(xs[:, :n], xs[:, n : n + 1], g, r, model.constants, model.tau)
     return np.asarray(lr.gdot_pl, dtype=float)

@@ -176,7 +176,7 @@ class LocalRates:
 
 
 def local_rates(
-    chi: Array, mu: Array, rho: Array, strain_rate: Array, c: Constants, tau: float | None = None
+    chi: Array, mu: Array, strain_rate: Array, rho: Array, c: Constants, tau: float | None = None
 ) -> LocalRates:
     """Evaluate eqns:all pointwise.
 

@@ -49,10 +49,10 @@ def _mu_for_rate(chi: np.ndarray, rate: np.ndarray, rho: float, c: Constants) ->
     chi, rate = np.broadcast_arrays(np.asarray(chi, dtype=float), np.asarray(rate, dtype=float))
     lo = np.full(chi.shape, np.log(MU_BOUNDS[0]))
     hi = np.full(chi.shape, np.log(MU_BOUNDS[1]))
-    ok = local_rates(chi, np.exp(hi), rho, rate, c).gdot_pl >= rate
+    ok = local_rates(chi, np.exp(hi), rate, rho, c).gdot_pl >= rate
     for _ in range(_BISECTIONS):
         mid = 0.5 * (lo + hi)
-        above = local_rates(chi, np.exp(mid), rho, rate, c).gdot_pl >= rate
+        above = local_rates(chi, np.exp(mid), rate, rho, c).gdot_pl >= rate
         hi = np.where(above, mid, hi)
         lo = np.where(above, lo, mid)
     return np.where(ok, np.exp(0.5 * (lo + hi)), np.nan)
@@ -61,7 +61,7 @@ def _mu_for_rate(chi: np.ndarray, rate: np.ndarray, rho: float, c: Constants) ->
 def _source(chi: np.ndarray, rate: np.ndarray, rho: float, c: Constants) -> tuple[np.ndarray, np.ndarray]:
     """The chi source F along the flow curve mu(chi), and that mu."""
     mu = _mu_for_rate(chi, rate, rho, c)
-    src = local_rates(chi, np.nan_to_num(mu, nan=1.0), rho, rate, c).chi_rate
+    src = local_rates(chi, np.nan_to_num(mu, nan=1.0), rate, rho, c).chi_rate
     return np.where(np.isfinite(mu), src, np.nan), mu
 
 
@@ -176,7 +176,7 @@ def linear_stability(
     h = 1e-30
 
     def f(chi: complex, mu: complex) -> np.ndarray:
-        lr = local_rates(np.array([chi]), mu, rho, state.strain_rate, c)
+        lr = local_rates(np.array([chi]), mu, state.strain_rate, rho, c)
         return np.array([lr.chi_rate[0], g_over_p * (state.strain_rate - lr.gdot_pl[0])])
 
     J = np.empty((2, 2))

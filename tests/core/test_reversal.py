@@ -39,8 +39,8 @@ def test_pointwise_rheology_is_odd_in_stress_and_rate():
     for q_source in ("local", "imposed"):
         c = Constants.from_params(resolve(overrides={"B": 0.37, "q_source": q_source}))
         for rho in (0.0, 5e-4, 5e-2):
-            fw = local_rates(chi, mu, rho, 100.0, c)
-            bw = local_rates(chi, -mu, rho, -100.0, c)
+            fw = local_rates(chi, mu, 100.0, rho, c)
+            bw = local_rates(chi, -mu, -100.0, rho, c)
             for name in ("T", "m", "gdot_pl"):
                 np.testing.assert_allclose(getattr(bw, name), -getattr(fw, name), rtol=1e-14, atol=0)
             for name in ("mu0", "Gamma", "xi", "chi_rate"):

@@ -134,7 +134,7 @@ def test_vibration_factor_interpolates():
 
 def test_local_rates_floor_applies_to_m_only(c):
     # with rho = 0 the vibration term is absent even though m sees rho_floor
-    lr = local_rates(np.array([0.3]), 0.1, 0.0, 10.0, c)
+    lr = local_rates(np.array([0.3]), 0.1, 10.0, 0.0, c)
     assert c.rho_floor > 0
     shear_only = rh.chi_source(0.3, lr.mu0, lr.Gamma, lr.xi, 0.0, 0.0,
                                eps0=c.eps0, eps1=c.eps1, chi_hat=c.chi_hat,

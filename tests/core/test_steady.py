@@ -34,7 +34,7 @@ def test_each_state_carries_the_imposed_rate_and_has_zero_chi_rate(curves):
         q = steady.case_params(p, s.case)
         q["rho_floor"] = 0.0
         c = Constants.from_params(q)
-        lr = local_rates(np.array([s.chi]), s.mu, float(q["rho"]), s.strain_rate, c)
+        lr = local_rates(np.array([s.chi]), s.mu, s.strain_rate, float(q["rho"]), c)
         assert lr.gdot_pl[0] == pytest.approx(s.strain_rate, rel=1e-9)
         # chi rate small against its shear part (relative balance)
         shear = abs(s.mu * c.tau * s.strain_rate / c.eps1)
@@ -46,7 +46,7 @@ def test_frictional_unvibrated_obeys_gamma_over_gamma_plus_xi(curves):
     p = steady.steady_params()
     c = Constants.from_params({**p, "rho_floor": 0.0})
     for s in _case(curves, "frictional-unvibrated"):
-        lr = local_rates(np.array([s.chi]), s.mu, 0.0, s.strain_rate, c)
+        lr = local_rates(np.array([s.chi]), s.mu, s.strain_rate, 0.0, c)
         expected = 0.3 * lr.Gamma[0] / (lr.Gamma[0] + lr.xi[0])
         assert s.chi == pytest.approx(expected, rel=1e-9)
 
@@ -90,7 +90,7 @@ def test_frictional_roots_are_unique_and_genuine():
     c = Constants.from_params({**p, "rho_floor": 0.0})
     for rate in np.logspace(0, 4, 21):
         (s,) = steady.steady_states(p, float(rate))
-        lr = local_rates(np.array([s.chi]), s.mu, 0.0, s.strain_rate, c)
+        lr = local_rates(np.array([s.chi]), s.mu, s.strain_rate, 0.0, c)
         assert s.chi == pytest.approx(0.3 * lr.Gamma[0] / (lr.Gamma[0] + lr.xi[0]), rel=1e-8)
 
 
