@@ -23,6 +23,7 @@ MEDIA = {
     ".svg": "image/svg+xml",
     ".csv": "text/csv",
     ".npz": "application/octet-stream",
+    ".nc": "application/x-netcdf",
     ".json": "application/json",
 }
 JSON = "application/json"

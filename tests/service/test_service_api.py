@@ -75,6 +75,10 @@ def test_submit_poll_fetch_and_reuse(api):
     ):
         f = api.get(f"/runs/{rec['id']}/{name}")
         assert f.status_code == 200 and f.headers["content-type"].startswith(kind)
+    # the NetCDF file (the stub runner writes an empty one; tests/core/test_netcdf.py reads a real one)
+    nc = api.get(f"/runs/{rec['id']}/fields.nc")
+    assert nc.status_code == 200 and nc.headers["content-type"].startswith("application/x-netcdf")
+    assert nc.content.startswith(b"CDF")
     # an identical request (same resolved parameters and code version) returns the same run
     again = api.post("/runs", json=req)
     assert again.status_code == 200 and again.json()["id"] == rec["id"]
