@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import csv
 import io
+import tempfile
 import threading
 import time
 import urllib.request
+from pathlib import Path
 
 import pytest
+import xarray as xr
 from service_fixtures import LONG, TINY, Server, pid_alive, server
 
 pytestmark = pytest.mark.timeout(180)
@@ -35,6 +38,15 @@ def test_end_to_end_real_run(tmp_path):
         status, body = s.get(done["links"]["data"]["timeseries.csv"])
         rows = list(csv.DictReader(io.StringIO(body.decode())))
         assert status == 200 and abs(float(rows[-1]["strain"]) - 0.5) < 1e-9
+        # fields.nc: xarray reads back the run's series and fields
+        status, nc = s.get(done["links"]["data"]["fields.nc"])
+        assert status == 200
+        with tempfile.TemporaryDirectory() as tmp:
+            (Path(tmp) / "fields.nc").write_bytes(nc)
+            with xr.open_dataset(Path(tmp) / "fields.nc") as ds:
+                assert ds.sizes["time"] == len(rows) and ds.sizes["y"] == 30
+                assert float(ds["strain"][-1]) == float(rows[-1]["strain"])
+                assert ds["chi"].dims == ("time", "y") and ds["shear_stress"].attrs["units"] == "Pa"
         status, summary = s.get(f"/runs/{rec['id']}/summary.json")
         assert (
             summary["parameters"]["n_cells"]["value"] == 30
