@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from stz_core.diagnostics import DROP_THRESHOLD, stress_drops
+from stz_core.registry import REGISTRY
 
 #: Final values are averaged over this last fraction of the imposed strain.
 TAIL_FRACTION = 0.2
@@ -38,9 +39,11 @@ PERIODIC_CV = 0.5
 EVENT_COUNT_TOL = 0.2
 #: ... and the mean stress drop within this one.
 MEAN_DROP_TOL = 0.1
-#: The tighter relative tolerance at which event counts are confirmed (the
-#: default is the registry's ``rtol``).
-TIGHT_RTOL = 1e-8
+#: The tighter relative tolerance at which event counts are confirmed: a tenth of
+#: the registry's default ``rtol``, which the runs themselves use.  (It was 1e-8
+#: while the default was 1e-6; with the default at 1e-8 the check must go below it
+#: to check anything.)
+TIGHT_RTOL = float(REGISTRY["rtol"].default) / 10.0
 
 
 def tail_mean(strain: np.ndarray, values: np.ndarray, fraction: float = TAIL_FRACTION) -> float:
