@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import itertools
 import shutil
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from ctypes import byref
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -49,17 +49,26 @@ class LogRecord:
     message: str
 
 
-@dataclass
-class LoadedSlave:
-    """An instantiated FMU2Slave with its model description, value references and log."""
+def record(status: int, category: bytes | None, message: bytes | None) -> LogRecord:
+    """A logged message as fmpy's logger callbacks receive it."""
+    return LogRecord(
+        STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
+        (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"),
+    )
 
-    fmu: FMU2Slave
+
+@dataclass
+class _Loaded:
+    """What the FMI 2.0 and FMI 3.0 loaded slaves share: the instance, its model
+    description, its extracted folder and its log, and lookups by variable name."""
+
+    fmu: Any
     model_description: Any
     unzip_dir: str
     log: list[LogRecord] = field(default_factory=list)
-    callbacks: Any = None
-    key: int = 0
-    remove: bool = True
+
+    #: FMI type name -> (setter method name, conversion); set by each FMI version.
+    SETTERS: ClassVar[dict[str, tuple[str, Callable[[Any], Any]]]] = {}
 
     @property
     def variables(self) -> dict[str, Any]:
@@ -71,26 +80,59 @@ class LoadedSlave:
         return self.variables[name].valueReference
 
     def set(self, values: Mapping[str, Any]) -> None:
-        """Set variables by name, each with the setter of its FMI type."""
+        """Set scalar variables by name, each with the setter of its FMI type."""
         for name, value in values.items():
             var = self.variables[name]
-            if var.type == "Real":
-                self.fmu.setReal([var.valueReference], [float(value)])
-            elif var.type == "Integer":
-                self.fmu.setInteger([var.valueReference], [int(value)])
-            elif var.type == "String":
-                self.fmu.setString([var.valueReference], [str(value)])
-            else:
+            if var.type not in self.SETTERS:
                 raise TypeError(f"variable '{name}' has unsupported type {var.type}")
+            setter, convert = self.SETTERS[var.type]
+            getattr(self.fmu, setter)([var.valueReference], [convert(value)])
+
+    def messages(self, status: str | None = None) -> list[str]:
+        """Logged messages, optionally only those of one status."""
+        return [r.message for r in self.log if status is None or r.status == status]
+
+    def close(self) -> None:
+        """Terminate, free the instance and remove the extracted files."""
+        raise NotImplementedError
+
+
+def start_and_initialize(slave: _Loaded, path: Path | str, start: Mapping[str, Any] | None,
+                         enter: Callable[[], None] | None) -> None:
+    """Set ``start`` values, then (if ``enter`` is given) enter and exit initialization
+    mode; a refused initialization frees the instance and raises
+    :class:`InitializationError` with what the FMU logged."""
+    if start:
+        slave.set(start)
+    if enter is None:
+        return
+    enter()
+    try:
+        slave.fmu.exitInitializationMode()
+    except FMICallException as exc:
+        logged = "; ".join(r.message for r in slave.log if r.status in ("error", "fatal"))
+        slave.close()
+        raise InitializationError(
+            f"{Path(path).name} refused its initialization ({exc}): {logged or 'nothing logged'}"
+        ) from None
+
+
+@dataclass
+class LoadedSlave(_Loaded):
+    """An instantiated FMU2Slave with its model description, value references and log."""
+
+    callbacks: Any = None
+    key: int = 0
+    remove: bool = True
+
+    SETTERS: ClassVar[dict[str, tuple[str, Callable[[Any], Any]]]] = {
+        "Real": ("setReal", float), "Integer": ("setInteger", int), "String": ("setString", str),
+    }
 
     def get_reals(self, names: Iterable[str]) -> list[float]:
         """Real values of the variables ``names``."""
         names = list(names)
         return list(self.fmu.getReal([self.vr(n) for n in names]))
-
-    def messages(self, status: str | None = None) -> list[str]:
-        """Logged messages, optionally only those of one status."""
-        return [r.message for r in self.log if status is None or r.status == status]
 
     def close(self) -> None:
         """Terminate, free the instance and remove the extracted files."""
@@ -114,10 +156,7 @@ def _log(env: Any, _name: Any, status: int, category: bytes, message: bytes) -> 
     log = _LOGS.get(int(env or 0))
     if log is None:
         return
-    log.append(LogRecord(
-        STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
-        (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"),
-    ))
+    log.append(record(status, category, message))
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_log)
@@ -159,16 +198,5 @@ def load(path: Path | str, instance_name: str, start: Mapping[str, Any] | None =
         raise InstantiationError(f"could not instantiate {Path(path).name}: {exc}: {logged}") from None
     if start_time is not None:
         fmu.setupExperiment(startTime=start_time)
-    if start:
-        slave.set(start)
-    if initialize:
-        fmu.enterInitializationMode()
-        try:
-            fmu.exitInitializationMode()
-        except FMICallException as exc:
-            logged = "; ".join(r.message for r in slave.log if r.status in ("error", "fatal"))
-            slave.close()
-            raise InitializationError(
-                f"{Path(path).name} refused its initialization ({exc}): {logged or 'nothing logged'}"
-            ) from None
+    start_and_initialize(slave, path, start, fmu.enterInitializationMode if initialize else None)
     return slave

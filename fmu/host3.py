@@ -8,49 +8,27 @@ says now (fmpy's model description sizes them by the start value).
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
-from .host import STATUS_NAMES, InitializationError, LogRecord
+from .host import _Loaded, record, start_and_initialize
 
 
 @dataclass
-class LoadedSlave3:
+class LoadedSlave3(_Loaded):
     """An instantiated FMU3Slave with its model description and log."""
 
-    fmu: FMU3Slave
-    model_description: Any
-    unzip_dir: str
-    log: list[LogRecord] = field(default_factory=list)
     remove: bool = True
 
-    @property
-    def variables(self) -> dict[str, Any]:
-        """Model variables by name."""
-        return {v.name: v for v in self.model_description.modelVariables}
-
-    def vr(self, name: str) -> int:
-        """Value reference of the variable ``name``."""
-        return self.variables[name].valueReference
-
-    def set(self, values: Mapping[str, Any]) -> None:
-        """Set scalar variables by name, each with the setter of its FMI type."""
-        for name, value in values.items():
-            var = self.variables[name]
-            if var.type == "Float64":
-                self.fmu.setFloat64([var.valueReference], [float(value)])
-            elif var.type == "Int32":
-                self.fmu.setInt32([var.valueReference], [int(value)])
-            elif var.type == "String":
-                self.fmu.setString([var.valueReference], [str(value)])
-            else:
-                raise TypeError(f"variable '{name}' has unsupported type {var.type}")
+    SETTERS: ClassVar[dict[str, tuple[str, Callable[[Any], Any]]]] = {
+        "Float64": ("setFloat64", float), "Int32": ("setInt32", int), "String": ("setString", str),
+    }
 
     def size(self, name: str) -> int:
         """Number of values of the variable ``name`` now (1 for a scalar)."""
@@ -71,10 +49,6 @@ class LoadedSlave3:
     def get_array(self, name: str) -> list[float]:
         """The values of the Float64 array ``name``, sized by its structural parameter."""
         return list(self.fmu.getFloat64([self.vr(name)], self.size(name)))
-
-    def messages(self, status: str | None = None) -> list[str]:
-        """Logged messages, optionally only those of one status."""
-        return [r.message for r in self.log if status is None or r.status == status]
 
     def close(self) -> None:
         """Terminate, free the instance and remove the extracted files."""
@@ -100,24 +74,11 @@ def load3(path: Path | str, instance_name: str, start: Mapping[str, Any] | None 
     slave = LoadedSlave3(fmu, md, unzip_dir)
 
     def log(_env: Any, status: int, category: bytes | None, message: bytes | None) -> None:
-        slave.log.append(LogRecord(
-            STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
-            (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"),
-        ))
+        slave.log.append(record(status, category, message))
 
     fmu.instantiate(loggingOn=True, logMessage=log)
-    if start:
-        slave.set(start)
-    if initialize:
-        fmu.enterInitializationMode(startTime=0.0)
-        try:
-            fmu.exitInitializationMode()
-        except FMICallException as exc:
-            logged = "; ".join(r.message for r in slave.log if r.status in ("error", "fatal"))
-            slave.close()
-            raise InitializationError(
-                f"{Path(path).name} refused its initialization ({exc}): {logged or 'nothing logged'}"
-            ) from None
+    enter = (lambda: fmu.enterInitializationMode(startTime=0.0)) if initialize else None
+    start_and_initialize(slave, path, start, enter)
     return slave
 
 
