@@ -31,6 +31,7 @@ import math
 import os
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 from collections.abc import Iterator, Mapping, Sequence
@@ -179,10 +180,12 @@ def check_writable_folder(path: Path) -> Path:
 
 def _refusal(target: Path, kind: str) -> str | None:
     """Why a result of ``kind`` may not be written at ``target`` (None: it may)."""
-    if target.is_symlink() or (target.exists() and not target.is_dir()):
-        return f"output '{target}' exists and is not a folder; give a folder for the results"
-    if not target.exists():
+    try:
+        mode = os.lstat(target).st_mode  # one look: a concurrent writer may rename it meanwhile
+    except (FileNotFoundError, NotADirectoryError):  # absent (a path under a file: the write check says)
         return None
+    if not stat.S_ISDIR(mode):  # a file, or a symbolic link to anything
+        return f"output '{target}' exists and is not a folder; give a folder for the results"
     found = kind_of(target)
     if kind == REPORT:
         if found in (None, REPORT):
@@ -197,7 +200,11 @@ def _refusal(target: Path, kind: str) -> str | None:
     if found is not None:
         return (f"output folder '{target}' holds a {found} result, not a {kind} result; "
                 "remove it or choose another folder")
-    if any(target.iterdir()):
+    try:
+        occupied = any(target.iterdir())
+    except FileNotFoundError:  # moved away meanwhile by a concurrent writer of the same result
+        return None
+    if occupied:
         return (f"output folder '{target}' is not empty and not a previous {kind} result "
                 f"(no {MARKER}); it would be replaced: choose a new or empty folder")
     return None
@@ -326,9 +333,28 @@ def _swap_in(tmp: Path, target: Path) -> None:
         try:
             os.rename(tmp, target)
         except BaseException:
-            os.rename(aside, target)
+            try:
+                os.rename(aside, target)
+            except OSError:
+                # a concurrent writer put its result at target meanwhile: that one stays,
+                # and the old one set aside is not left behind
+                shutil.rmtree(aside, ignore_errors=True)
             raise
         shutil.rmtree(aside, ignore_errors=True)
+
+
+def _move_in_unless_taken(tmp: Path, target: Path, kind: str) -> bool:
+    """For ``keep_existing``: move ``tmp`` to ``target`` if that is absent (or an empty
+    folder); True when done, or when a concurrent writer's result of ``kind`` is
+    there already (it is kept, never moved aside).  False: the full swap is needed."""
+    with _signals_held():
+        try:
+            os.rename(tmp, target)
+            return True
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise
+    return kind_of(target) == kind
 
 
 @contextlib.contextmanager
@@ -356,6 +382,8 @@ def result_folder(target: Path, kind: str, *, keep_existing: bool = False) -> It
             if reason is not None:
                 raise OutputError(reason)
             if keep_existing and kind_of(target) == kind:
+                return
+            if keep_existing and _move_in_unless_taken(tmp, target, kind):
                 return
             try:
                 _swap_in(tmp, target)
