@@ -24,9 +24,12 @@ is one line of a JSON-lines file, written at once: an interrupted study
 resumes where it stopped (finished points are not redone), and every point
 writes a progress line with the elapsed and the estimated remaining time.
 
-The selection rule is fixed before the search (docs/calibration.md):
+The selection rule was fixed before the search (docs/calibration.md), and
+amended once, before the confirmation of the second refinement, by a step 0
+(the reason is in docs/calibration.md and at ``HEADLINE``):
 
-1. most claims reproduced at the confirmation grid (N/A counts as not);
+0. most of the headline claims ``HEADLINE`` reproduced;
+1. then most claims reproduced at the confirmation grid (N/A counts as not);
 2. then fewest departures from the paper as printed (each of: yield law,
    machine spring, initial amplitude counts one);
 3. then the smallest departures: the stiffest machine (largest G_eff), then
@@ -75,10 +78,32 @@ SOFTEST_RATIO = 0.15
 #: changed verdicts (D8 passes at 0.75 and fails at 0.5; I4, I5 the reverse),
 #: at the two amplitudes with stick-slip at 10/s; run first.
 REFINED = ((0.05, 0.6), (0.1, 0.6))
+#: A second refinement, after the first: D8 passes at G_eff/G = 0.3 and 0.6 and
+#: fails at 0.5, I4 passes at 0.3 and 0.5 and fails at 0.6, I5 passes only at
+#: 0.5 (screen.jsonl).  A finer stiffness grid over 0.3-0.75 at the two
+#: amplitudes with stick-slip at 10/s looks for D8 together with I4 and I5.
+FINE_RATIOS = (0.35, 0.4, 0.45, 0.55, 0.65, 0.7)
+#: Then, where D8 changes verdict (0 late events at 0.45, 7 at 0.5) and I5
+#: the reverse, every 0.01.
+FINEST_RATIOS = (0.46, 0.47, 0.48, 0.49)
+FINE = tuple((a, r) for r in FINE_RATIOS + FINEST_RATIOS for a in (0.05, 0.1))
 #: The amplitude of that point and of the other yield laws' points: the one at
 #: which the related code's law shows stick-slip at 10/s on a rigid machine.
 CORNER_AMPLITUDE = 0.05
 SCREEN = Resolution("screen", 100, None, (50, 100, 200))
+#: The claims the paper states as its findings, each in more than one place
+#: and in its conclusions (section V), which the study's targets named before
+#: the search: post-peak softening of the frictionless layer (D1, IV.B);
+#: periodic stick-slip of the frictional unvibrated layer at 10/s and 100/s
+#: (D2, D3; abstract "Stick-slip is only observed for frictional grains");
+#: none without friction and none at 1000/s (D4, D5; abstract "At high strain
+#: rates, stick-slip disappears"); no persistent stick-slip with vibration from
+#: the start at 100/s (D8; Fig. 3b caption "Stick-slip is observed only in
+#: absence of vibration", IV.D "In the continuous vibrations cases, no
+#: persistent stick-slip is observed", V "If vibrations are applied during the
+#: early elastic loading phase ... the stick-slip may completely diminish
+#: resulting in long-term stable sliding").  Step 0 of the selection rule.
+HEADLINE = ("D1", "D2", "D3", "D4", "D5", "D8")
 
 
 def machine_stiffness(ratio: float) -> float:
@@ -125,6 +150,7 @@ def screen_points() -> list[Point]:
     out = [point("A=0.98,B=1.6", a, r) for a, r in REFINED]
     out += [point("A=0.98,B=1.6", a, r) for a in AMPLITUDES for r in STIFFNESS_RATIOS]
     out.append(point("A=0.98,B=1.6", CORNER_AMPLITUDE, SOFTEST_RATIO))
+    out += [point("A=0.98,B=1.6", a, r) for a, r in FINE]
     for law in ("Table I", "B=0.37"):
         out += [point(law, CORNER_AMPLITUDE, r) for r in (STIFFNESS_RATIOS[0], SOFTEST_RATIO)]
     for p in out:
@@ -212,14 +238,26 @@ def run_points(points: Sequence[Point], res: Resolution, path: Path, workers: in
 
 def finalists(screen: Mapping[str, dict[str, object]], n: int = 3) -> list[Point]:
     """The ``n`` best screened points by the selection rule."""
-    pts = [point(str(r["law"]), float(r["init_amplitude"]), float(r["geff_ratio"]))  # type: ignore[arg-type]
-           for r in screen.values()]
-    return sorted(pts, key=lambda p: rank_key(p, int(screen[p.label]["passed"])))[:n]  # type: ignore[arg-type]
+    pts = [record_point(r) for r in screen.values()]
+    return sorted(pts, key=lambda p: rank_key(p, screen[p.label]))[:n]
 
 
-def rank_key(p: Point, passed: int) -> tuple[float, ...]:
-    """Sort key of the selection rule (smaller is better)."""
-    return (-passed, p.departures, -p.ratio, -p.amplitude)
+def headline_passed(record: Mapping[str, object]) -> int:
+    """How many of the ``HEADLINE`` claims a study record reproduces."""
+    verdicts: Mapping[str, str] = record["verdicts"]  # type: ignore[assignment]
+    return sum(1 for k in HEADLINE if verdicts[k] == "PASS")
+
+
+def rank_key(p: Point, record: Mapping[str, object]) -> tuple[float, ...]:
+    """Sort key of the selection rule (smaller is better) for a point and its record."""
+    return (-headline_passed(record), -int(record["passed"]), p.departures,  # type: ignore[call-overload]
+            -p.ratio, -p.amplitude)
+
+
+def record_point(record: Mapping[str, object]) -> Point:
+    """The study point of a record."""
+    return point(str(record["law"]), float(record["init_amplitude"]),  # type: ignore[arg-type]
+                 float(record["geff_ratio"]))  # type: ignore[arg-type]
 
 
 def robustness(records: Sequence[dict[str, object]]) -> dict[str, float]:
@@ -273,8 +311,10 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
              f"{sum(float(r['wall_time_s']) for r in screen) / 60:.0f} min for {len(screen)} points"  # type: ignore[arg-type]
              + (f", confirmation {sum(float(r['wall_time_s']) for r in confirm) / 60:.0f} min"  # type: ignore[arg-type]
                 if confirm else "")
-             + " (the machine was shared with other work; a point with stick-slip takes 2-4 min, "
-             "one without 10-60 s).", ""]
+             + f"; median per point {_median_minutes(screen):.1f} min screening"
+             + (f", {_median_minutes(confirm):.1f} min confirmation" if confirm else "")
+             + ". Points screened before the compiled engine became the default took 10 s to 4 min "
+             "each on the scipy engine.", ""]
     main = [r for r in screen if r["law"] == "A=0.98,B=1.6" and r["init_amplitude"] in AMPLITUDES
             and r["geff_ratio"] in STIFFNESS_RATIOS]
     rob = robustness(main) if main else {}
@@ -309,12 +349,15 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
                      f"{s['r1000-frictional-unvibrated']['events']} | "  # type: ignore[index]
                      f"{s['r10-frictionless-unvibrated']['softening']:.3f} |")  # type: ignore[index]
     if confirm:
-        lines += ["", "## Finalists confirmed at the report's grid, with the 2N and rtol 1e-8 checks", "",
+        lines += ["", "## Finalists confirmed at the report's grid, with the 2N and tight-tolerance checks",
+                  "",
                   "| claim | " + " | ".join(str(r["label"]) for r in confirm) + " |",
                   "|---|" + "---|" * len(confirm)]
         for k in keys:
             lines.append(f"| {k} | " + " | ".join(str(r["verdicts"][k]) for r in confirm) + " |")  # type: ignore[index]
         lines.append("| passed | " + " | ".join(str(r["passed"]) for r in confirm) + " |")
+        lines.append("| headline passed (of " + str(len(HEADLINE)) + ") | "
+                     + " | ".join(str(headline_passed(r)) for r in confirm) + " |")
         lines += ["", "Measured values of the stick-slip claims:", ""]
         for r in confirm:
             for k in ("D2", "D3"):
@@ -322,12 +365,23 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
     else:
         lines += ["", "## Confirmation", "",
                   "The best screened point was confirmed directly by the report: `reports/claims.md`, "
-                  "preset `calibrated`, at 200 cells, with the 400-cell and rtol 1e-8 checks of the "
-                  "stick-slip claims D2 and D3 (no separate confirmation stage was run)."]
+                  f"preset `calibrated`, at 200 cells, with the 400-cell and rtol {cr.TIGHT_RTOL:g} "
+                  "checks of the stick-slip claims D2 and D3 (no separate confirmation stage was run)."]
     if chosen:
         lines += ["", f"**Chosen by the selection rule: {chosen}"
                   + (" (at the confirmation grid)" if confirm else " (best screened point)") + ".**"]
+        pool = confirm or screen
+        without = sorted(pool, key=lambda r: rank_key(record_point(r), r)[1:])[0]
+        if without["label"] != chosen:
+            lines += ["", f"Without step 0 (the headline claims {', '.join(HEADLINE)}), the rule would "
+                      f"choose {without['label']}: {without['passed']} claims, "
+                      f"{headline_passed(without)} of {len(HEADLINE)} headline claims."]
     return "\n".join(lines)
+
+
+def _median_minutes(records: Sequence[dict[str, object]]) -> float:
+    """Median wall time of a point, in minutes."""
+    return float(np.median([float(r["wall_time_s"]) for r in records])) / 60.0  # type: ignore[arg-type]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -338,6 +392,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     ap.add_argument("--finalists", type=int, default=3)
     ap.add_argument("--dir", type=Path, default=STUDY_DIR)
+    ap.add_argument("--point", action="append", default=[], metavar="LABEL",
+                    help="confirm this screened point too (repeatable; its label as in screen.jsonl)")
     args = ap.parse_args(argv)
     if args.workers < 1:
         print("study: --workers must be at least 1", file=sys.stderr)
@@ -347,17 +403,21 @@ def main(argv: list[str] | None = None) -> int:
     if args.stage == "screen":
         run_points(screen_points(), SCREEN, screen_path, args.workers, False, log)
     elif args.stage == "confirm":
-        run_points(finalists(load(screen_path), args.finalists), full_resolution(), confirm_path,
-                   args.workers, True, log)
+        screen = load(screen_path)
+        unknown = [lab for lab in args.point if lab not in screen]
+        if unknown:
+            print(f"study: not a screened point: {', '.join(unknown)}", file=sys.stderr)
+            return 2
+        todo = finalists(screen, args.finalists)
+        todo += [record_point(screen[lab]) for lab in args.point if lab not in {p.label for p in todo}]
+        run_points(todo, full_resolution(), confirm_path, args.workers, True, log)
     else:
         labels = {p.label for p in screen_points()}
         screen = [r for r in load(screen_path).values() if r["label"] in labels]
         confirm = list(load(confirm_path).values())
         chosen = None
         if confirm or screen:
-            best = sorted(confirm or screen, key=lambda r: rank_key(
-                point(str(r["law"]), float(r["init_amplitude"]), float(r["geff_ratio"])),  # type: ignore[arg-type]
-                int(r["passed"])))[0]  # type: ignore[arg-type]
+            best = sorted(confirm or screen, key=lambda r: rank_key(record_point(r), r))[0]
             chosen = str(best["label"])
         region_figure(screen, args.dir)
         out = HERE / "study.md"

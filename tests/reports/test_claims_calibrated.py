@@ -1,12 +1,12 @@
 """The calibrated preset's headline verdicts at the grid it is meant for (the
 registry's default n_cells, the scenarios' own strains), as claimed in
 docs/calibration.md: periodic stick-slip with friction at 10/s and 100/s,
-none at 1000/s, none without friction, far less of it under vibration from
-the start at 100/s (claim D8, none at all, is not reached), and post-peak
-softening without friction at 10/s.
+none at 1000/s, none without friction, none left under vibration from the
+start at 100/s (claim D8), and post-peak softening without friction at 10/s.
 
 The grid- and tolerance-convergence of the stick-slip counts is checked by the
-report (claims D2, D3 with their 400-cell and rtol 1e-8 runs), not here.
+report (claims D2, D3 with their 400-cell and tight-tolerance runs) and by
+reports/confirm.py (every claim at 400 cells and at a tenth of the tolerance), not here.
 """
 
 from __future__ import annotations
@@ -63,15 +63,14 @@ def test_no_stick_slip_at_1000_per_second_nor_without_friction(evidence: Evidenc
         assert len(cr.stick_slip_events(*series(evidence, name))) < cr.MIN_EVENTS, name
 
 
-def test_vibration_from_the_start_makes_stick_slip_at_100_per_second_much_rarer(evidence: Evidence) -> None:
-    # Claim D8 (no stick-slip at all in the second half) is not reached: docs/calibration.md
-    # reports 6 late drops. What holds, and is asserted: far fewer than without vibration.
+def test_vibration_from_the_start_leaves_no_stick_slip_at_100_per_second(evidence: Evidence) -> None:
+    # claim D8: none in the second half of the vibrated run, against many without vibration
     e, s = series(evidence, "r100-frictional-vibrated")
     eu, su = series(evidence, "r100-frictional-unvibrated")
-    late = len(cr.stick_slip_events(e, s, start=0.5 * float(e[-1])))
     late_unvibrated = len(cr.stick_slip_events(eu, su, start=0.5 * float(eu[-1])))
     assert late_unvibrated >= 20
-    assert late <= 0.25 * late_unvibrated
+    assert verdict(evidence, "D8") is True
+    assert cr.stick_slip_events(e, s, start=0.5 * float(e[-1])) == []
 
 
 def test_post_peak_softening_of_the_frictionless_layer_at_10_per_second(evidence: Evidence) -> None:

@@ -47,12 +47,32 @@ def test_the_selection_rule_prefers_claims_then_fewer_then_smaller_departures() 
     b = study.point("A=0.98,B=1.6", 0.35, 1.0)  # rigid: one departure fewer
     c = study.point("A=0.98,B=1.6", 0.6, 0.5)  # larger amplitude: closer to the printed 1
     assert b.departures == a.departures - 1 == 2
-    assert sorted([a, b], key=lambda p: study.rank_key(p, 30)) == [b, a]
-    assert sorted([b, a], key=lambda p: study.rank_key(p, 30 if p is a else 29)) == [a, b]
-    assert sorted([a, c], key=lambda p: study.rank_key(p, 30)) == [c, a]
+    r30, r29 = record(a, 30), record(a, 29)
+    assert sorted([a, b], key=lambda p: study.rank_key(p, r30)) == [b, a]
+    assert sorted([b, a], key=lambda p: study.rank_key(p, r30 if p is a else r29)) == [a, b]
+    assert sorted([a, c], key=lambda p: study.rank_key(p, r30)) == [c, a]
+
+
+def test_the_headline_claims_come_before_the_count_of_claims() -> None:
+    a = study.point("A=0.98,B=1.6", 0.05, 0.45)
+    b = study.point("A=0.98,B=1.6", 0.05, 0.5)  # stiffer: preferred on a tie without step 0
+    with_d8 = record(a, 30)
+    without_d8 = {**record(b, 30), "verdicts": {**record(b, 30)["verdicts"], "D8": "FAIL"}}  # type: ignore[dict-item]
+    assert study.headline_passed(with_d8) == len(study.HEADLINE)
+    assert study.headline_passed(without_d8) == len(study.HEADLINE) - 1
+    recs = {a.label: with_d8, b.label: without_d8}
+    assert sorted([b, a], key=lambda p: study.rank_key(p, recs[p.label])) == [a, b]
+    # one claim fewer in all does not outweigh a headline claim ...
+    recs[a.label] = {**with_d8, "passed": 29}
+    assert sorted([b, a], key=lambda p: study.rank_key(p, recs[p.label])) == [a, b]
+    # ... and among equal headline counts the rule as first written decides
+    recs[b.label] = {**record(b, 30)}
+    assert sorted([a, b], key=lambda p: study.rank_key(p, recs[p.label])) == [b, a]
+    assert set(study.HEADLINE) <= {c.key for c in claims.CLAIMS}
 
 
 def record(p: study.Point, passed: int) -> dict[str, object]:
+    """A study record passing the first ``passed`` claims of the table."""
     return {"label": p.label, "law": p.law, "init_amplitude": p.amplitude, "geff_ratio": p.ratio,
             "passed": passed, "verdicts": {c.key: "PASS" if i < passed else "N/A"
                                            for i, c in enumerate(claims.CLAIMS)}}
