@@ -15,11 +15,18 @@ vibrations) for each point of a grid of
   al. 2015, where the loading stiffness sets stability);
 - the yield law: the related code's ``(A, B) = (0.98, 1.6)`` over the whole
   grid; Table I as printed and ``B = 0.37`` on the rigid and the softest
-  machine at ``CORNER_AMPLITUDE``.
+  machine at ``CORNER_AMPLITUDE``;
+- the diffusion form (``diffusion_form``): the registry's ``linear`` over the
+  whole grid, the paper's ``quadratic`` (its ``gdot_pl^2`` made dimensional
+  with ``tau``) over the stiffness grid at the two amplitudes with stick-slip
+  at 10/s (stage ``diffusion``).
 
 Stage ``screen`` evaluates every point at 100 cells (no convergence runs);
 stage ``confirm`` evaluates the finalists at the report's grid with the
-grid (2N) and tolerance checks of the stick-slip claims.  Each finished point
+grid (2N) and tolerance checks of the stick-slip claims; stage ``diffusion``
+evaluates the quadratic points directly at the report's grid with those
+checks, and tables the 10/s stick-slip of the chosen preset at 100-800 cells
+for both forms.  Each finished point
 is one line of a JSON-lines file, written at once: an interrupted study
 resumes where it stopped (finished points are not redone), and every point
 writes a progress line with the elapsed and the estimated remaining time.
@@ -31,12 +38,12 @@ amended once, before the confirmation of the second refinement, by a step 0
 0. most of the headline claims ``HEADLINE`` reproduced;
 1. then most claims reproduced at the confirmation grid (N/A counts as not);
 2. then fewest departures from the paper as printed (each of: yield law,
-   machine spring, initial amplitude counts one);
+   machine spring, initial amplitude, diffusion form counts one);
 3. then the smallest departures: the stiffest machine (largest G_eff), then
    the largest initial amplitude (closest to the printed 1).
 
-Run ``python -m reports.study screen`` then ``python -m reports.study confirm``
-then ``python -m reports.study table``.
+Run ``python -m reports.study screen``, ``confirm`` and ``diffusion``, then
+``python -m reports.study table``.
 """
 
 from __future__ import annotations
@@ -51,6 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stz_core.diagnostics import stress_drops
 from stz_core.registry import REGISTRY, resolve
 
 from . import claims
@@ -123,6 +131,7 @@ class Point:
     law: str
     amplitude: float
     ratio: float
+    diffusion: str = "linear"
 
     @property
     def overrides(self) -> dict[str, object]:
@@ -130,18 +139,66 @@ class Point:
         out: dict[str, object] = dict(LAWS[self.law])
         out["init_amplitude"] = self.amplitude
         out["machine_stiffness"] = machine_stiffness(self.ratio)
+        out["diffusion_form"] = self.diffusion  # always: the preset may set another one
         return out
 
     @property
     def departures(self) -> int:
-        """How many of the three open quantities differ from the paper as printed."""
+        """How many of the four open quantities differ from the paper as printed."""
         return (int(self.law != "Table I") + int(self.ratio < 1.0)
-                + int(self.amplitude != REGISTRY["init_amplitude"].default))
+                + int(self.amplitude != REGISTRY["init_amplitude"].default)
+                + int(self.diffusion != PRINTED_DIFFUSION))
 
 
-def point(law: str, amplitude: float, ratio: float) -> Point:
+def point(law: str, amplitude: float, ratio: float, diffusion: str = "linear") -> Point:
     """A study point with its canonical label."""
-    return Point(f"{law} a={amplitude:g} Geff/G={ratio:g}", law, amplitude, ratio)
+    label = f"{law} a={amplitude:g} Geff/G={ratio:g}"
+    if diffusion != REGISTRY["diffusion_form"].default:
+        label += f" diffusion={diffusion}"
+    return Point(label, law, amplitude, ratio, diffusion)
+
+
+#: The diffusion form closest to the paper as printed: ``chidot_final`` writes
+#: ``d/dy(D gdot_pl^2 dchi/dy)``; ``quadratic`` keeps that power of the plastic
+#: rate and adds only the time scale ``tau`` that makes it dimensional, the
+#: registry's ``linear`` (the related code's form) changes the power
+#: (docs/model.md, ``diffusion_form``).
+PRINTED_DIFFUSION = "quadratic"
+#: The stiffness grid of the quadratic form (stage ``diffusion``), at the
+#: confirmation grid with its convergence checks: added after the finalists
+#: of the linear form, whose 10/s stick-slip count does not settle with the
+#: grid (``grid_table``), while the report's check compares 200 with 400 cells
+#: only.
+DIFFUSION_RATIOS = (1.0, 0.75, 0.6, 0.5, 0.45, 0.4, 0.3)
+#: Grids of the diffusion stage's convergence table of the 10/s stick-slip.
+DIFFUSION_GRIDS = (100, 200, 400, 800)
+
+
+def diffusion_points() -> list[Point]:
+    """The quadratic diffusion form over the stiffness grid at the two amplitudes
+    with stick-slip at 10/s."""
+    return [point("A=0.98,B=1.6", a, r, "quadratic") for a in (0.05, 0.1) for r in DIFFUSION_RATIOS]
+
+
+def grid_table(preset: str = "calibrated") -> list[dict[str, object]]:
+    """Stick-slip events and final localization fraction of r10-frictional-unvibrated
+    at the grids ``DIFFUSION_GRIDS``, for the preset with each diffusion form."""
+    from reports.runs import run_jobs
+
+    forms = ("linear", "quadratic")
+    jobs = [("r10-frictional-unvibrated", preset, {"diffusion_form": f, "n_cells": n})
+            for f in forms for n in DIFFUSION_GRIDS]
+    rows = []
+    for (_, _, over), r in zip(jobs, run_jobs(jobs, workers=DEFAULT_WORKERS), strict=True):
+        e, s = r.series["strain"], r.series["shear_stress"]
+        events = cr.stick_slip_events(e, s)
+        peaks = [float(d.strain_peak) for d in stress_drops(e, s, cr.DROP_THRESHOLD * float(np.max(s)))]
+        rows.append({"diffusion_form": over["diffusion_form"], "n_cells": over["n_cells"],
+                     "events": len(events),
+                     "mean_drop_rel": float(np.mean(events) / np.max(s)) if events else 0.0,
+                     "last_event_strain": peaks[-1] if len(peaks) > 1 else None,
+                     "final_fraction": cr.tail_mean(e, r.series["localization_fraction"])})
+    return rows
 
 
 def screen_points() -> list[Point]:
@@ -156,6 +213,30 @@ def screen_points() -> list[Point]:
     for p in out:
         resolve("calibrated", p.overrides)  # every point is a valid parameter set
     return out
+
+
+#: How many of the best confirmed points the ``robust`` stage re-evaluates.
+ROBUST_FINALISTS = 6
+
+
+def evaluate_robust(p: Point, record: Mapping[str, object], workers: int) -> dict[str, object]:
+    """The point's claims again with every run at twice the grid and at a tenth of
+    the default tolerance (as ``reports.confirm``); ``robust_passed`` counts the
+    claims that pass at all three settings."""
+    from .confirm import variants
+
+    t0 = time.perf_counter()
+    words: dict[str, dict[str, str]] = {"base": dict(record["verdicts"])}  # type: ignore[arg-type]
+    for label, res, over in variants("calibrated")[1:]:
+        ev = gather([], res, workers=workers, extra={p.label: {"preset": "calibrated",
+                                                              "overrides": {**p.overrides, **over}}},
+                    convergence=False)[p.label]
+        words[label] = {v.key: claims.verdict_text(v) for v in claims.evaluate(ev)}
+    keys = [c.key for c in claims.CLAIMS]
+    held = [k for k in keys if all(w[k] == "PASS" for w in words.values())]
+    unsettled = [k for k in keys if len({w[k] for w in words.values()}) > 1]
+    return {"label": p.label, "robust_passed": len(held), "unsettled": unsettled,
+            "verdicts_by_setting": words, "wall_time_s": time.perf_counter() - t0}
 
 
 def _summary(ev) -> dict[str, object]:
@@ -181,7 +262,7 @@ def evaluate_point(p: Point, res: Resolution, workers: int, convergence: bool) -
                 convergence=convergence)[p.label]
     verdicts = claims.evaluate(ev)
     return {"label": p.label, "law": p.law, "init_amplitude": p.amplitude, "geff_ratio": p.ratio,
-            "machine_stiffness": machine_stiffness(p.ratio), "n_cells": res.n_cells,
+            "diffusion": p.diffusion, "machine_stiffness": machine_stiffness(p.ratio), "n_cells": res.n_cells,
             "convergence": convergence,
             "passed": sum(1 for v in verdicts if v.passed),
             "verdicts": {v.key: claims.verdict_text(v) for v in verdicts},
@@ -250,14 +331,16 @@ def headline_passed(record: Mapping[str, object]) -> int:
 
 def rank_key(p: Point, record: Mapping[str, object]) -> tuple[float, ...]:
     """Sort key of the selection rule (smaller is better) for a point and its record."""
-    return (-headline_passed(record), -int(record["passed"]), p.departures,  # type: ignore[call-overload]
+    passed = record.get("robust_passed", record["passed"])
+    return (-headline_passed(record), -int(passed), p.departures,  # type: ignore[call-overload]
             -p.ratio, -p.amplitude)
 
 
 def record_point(record: Mapping[str, object]) -> Point:
     """The study point of a record."""
     return point(str(record["law"]), float(record["init_amplitude"]),  # type: ignore[arg-type]
-                 float(record["geff_ratio"]))  # type: ignore[arg-type]
+                 float(record["geff_ratio"]),  # type: ignore[arg-type]
+                 str(record.get("diffusion", REGISTRY["diffusion_form"].default)))
 
 
 def robustness(records: Sequence[dict[str, object]]) -> dict[str, float]:
@@ -299,8 +382,13 @@ def region_figure(records: Sequence[dict[str, object]], folder: Path) -> Path:
     return out
 
 
+def best(records: Sequence[dict[str, object]], headline: bool = True) -> dict[str, object]:
+    """The record the selection rule picks (``headline=False``: the rule without step 0)."""
+    return sorted(records, key=lambda r: rank_key(record_point(r), r)[0 if headline else 1:])[0]
+
+
 def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, object]],
-             chosen: str | None) -> str:
+             chosen: str | None, pool: Sequence[dict[str, object]] = ()) -> str:
     """The study's tables: robustness, every screened point, the confirmations."""
     keys = [c.key for c in claims.CLAIMS]
     lines = ["# Joint calibration study", "",
@@ -369,13 +457,61 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
                   "checks of the stick-slip claims D2 and D3 (no separate confirmation stage was run)."]
     if chosen:
         lines += ["", f"**Chosen by the selection rule: {chosen}"
-                  + (" (at the confirmation grid)" if confirm else " (best screened point)") + ".**"]
-        pool = confirm or screen
-        without = sorted(pool, key=lambda r: rank_key(record_point(r), r)[1:])[0]
+                  + (" (at the confirmation grid, among the confirmed points and the diffusion stage's)"
+                     if confirm else " (best screened point)") + ".**"]
+        without = best(pool or confirm or screen, headline=False)
         if without["label"] != chosen:
             lines += ["", f"Without step 0 (the headline claims {', '.join(HEADLINE)}), the rule would "
                       f"choose {without['label']}: {without['passed']} claims, "
                       f"{headline_passed(without)} of {len(HEADLINE)} headline claims."]
+    return "\n".join(lines)
+
+
+def robust_markdown(records: Sequence[dict[str, object]]) -> str:
+    """The robust stage's table (empty if the stage was not run)."""
+    if not records:
+        return ""
+    lines = ["", "", "## The best points at twice the grid and a tenth of the tolerance (stage `robust`)", "",
+             "`python -m reports.study robust`: the best confirmed points (of both diffusion forms) with "
+             "every claim evaluated again with every run at 400 cells and at `rtol` 1e-9, as "
+             "`reports/confirm.py` does for the preset. Step 1 of the selection rule counts the claims "
+             "that pass at all three settings.", "",
+             "| point | passed at 200 cells | passed at all three | verdicts that change |",
+             "|---|---|---|---|"]
+    for r in records:
+        base = r["verdicts_by_setting"]["base"]  # type: ignore[index]
+        n = sum(1 for v in base.values() if v == "PASS")  # type: ignore[union-attr]
+        lines.append(f"| {r['label']} | {n} | {r['robust_passed']} | "
+                     f"{', '.join(r['unsettled']) or 'none'} |")  # type: ignore[arg-type]
+    return "\n".join(lines)
+
+
+def diffusion_markdown(records: Sequence[dict[str, object]], grid: Sequence[dict[str, object]]) -> str:
+    """The diffusion stage's tables (empty if the stage was not run)."""
+    if not records and not grid:
+        return ""
+    keys = [c.key for c in claims.CLAIMS]
+    lines = ["", "", "## The paper's diffusion form (stage `diffusion`)", "",
+             "`python -m reports.study diffusion`: the quadratic form `d/dy(D0 a^2 tau gdot_pl^2 dchi/dy)` "
+             "(the printed power of the plastic rate) at the confirmation grid with its convergence checks; "
+             "candidates of the selection rule with the confirmed points above.", ""]
+    if records:
+        lines += ["| a | G_eff/G | passed | headline passed | not passed |", "|---|---|---|---|---|"]
+        for r in sorted(records, key=lambda r: (float(r["init_amplitude"]), -float(r["geff_ratio"]))):  # type: ignore[arg-type]
+            fails = [k for k in keys if r["verdicts"][k] != "PASS"]  # type: ignore[index]
+            lines.append(f"| {r['init_amplitude']:g} | {r['geff_ratio']:g} | {r['passed']} | "
+                         f"{headline_passed(r)} | {', '.join(fails)} |")
+    if grid:
+        lines += ["", "Grid convergence of the 10/s stick-slip (r10-frictional-unvibrated, preset "
+                  "`calibrated`; final fraction as in B1):", "",
+                  "| diffusion form | cells | events | mean drop / peak | last drop at strain "
+                  "| final localization fraction |", "|---|---|---|---|---|---|"]
+        for g in grid:
+            last = g["last_event_strain"]
+            lines.append(f"| {g['diffusion_form']} | {g['n_cells']} | {g['events']} | "
+                         f"{float(g['mean_drop_rel']):.3f} | "  # type: ignore[arg-type]
+                         f"{'-' if last is None else format(float(last), '.2f')} | "  # type: ignore[arg-type]
+                         f"{float(g['final_fraction']):.2f} |")  # type: ignore[arg-type]
     return "\n".join(lines)
 
 
@@ -388,7 +524,7 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry."""
     ap = argparse.ArgumentParser(prog="python -m reports.study", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("stage", choices=("screen", "confirm", "table"))
+    ap.add_argument("stage", choices=("screen", "confirm", "diffusion", "robust", "table"))
     ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     ap.add_argument("--finalists", type=int, default=3)
     ap.add_argument("--dir", type=Path, default=STUDY_DIR)
@@ -400,6 +536,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
     screen_path, confirm_path = args.dir / "screen.jsonl", args.dir / "confirm.jsonl"
+    diffusion_path, grid_path = args.dir / "diffusion.jsonl", args.dir / "diffusion-grid.json"
+    robust_path = args.dir / "robust.jsonl"
     if args.stage == "screen":
         run_points(screen_points(), SCREEN, screen_path, args.workers, False, log)
     elif args.stage == "confirm":
@@ -411,18 +549,42 @@ def main(argv: list[str] | None = None) -> int:
         todo = finalists(screen, args.finalists)
         todo += [record_point(screen[lab]) for lab in args.point if lab not in {p.label for p in todo}]
         run_points(todo, full_resolution(), confirm_path, args.workers, True, log)
+    elif args.stage == "robust":
+        pool = {**load(confirm_path), **load(diffusion_path)}
+        done = load(robust_path)
+        top = sorted(pool.values(), key=lambda r: rank_key(record_point(r), r))[:ROBUST_FINALISTS]
+        t0 = time.perf_counter()
+        for k, r in enumerate(top, 1):
+            if r["label"] in done:
+                continue
+            rec = evaluate_robust(record_point(r), r, args.workers)
+            with robust_path.open("a") as f:
+                f.write(json.dumps(rec) + "\n")
+            log(f"[{k}/{len(top)}] {r['label']}: {rec['robust_passed']} hold at 2N and rtol/10 "
+                f"(unsettled: {', '.join(rec['unsettled']) or 'none'}); "  # type: ignore[arg-type]
+                f"elapsed {(time.perf_counter() - t0) / 60:.1f} min")
+    elif args.stage == "diffusion":
+        run_points(diffusion_points(), full_resolution(), diffusion_path, args.workers, True, log)
+        rows = grid_table()
+        tmp = grid_path.with_name("." + grid_path.name + ".partial")
+        tmp.write_text(json.dumps(rows, indent=1) + "\n")
+        tmp.replace(grid_path)
+        log(f"wrote {grid_path}")
     else:
         labels = {p.label for p in screen_points()}
         screen = [r for r in load(screen_path).values() if r["label"] in labels]
         confirm = list(load(confirm_path).values())
-        chosen = None
-        if confirm or screen:
-            best = sorted(confirm or screen, key=lambda r: rank_key(record_point(r), r))[0]
-            chosen = str(best["label"])
+        diffusion = list(load(diffusion_path).values())
+        grid = json.loads(grid_path.read_text()) if grid_path.is_file() else []
+        robust = load(robust_path)
+        pool = [{**r, **robust[str(r["label"])]} for r in confirm + diffusion if r["label"] in robust] \
+            or confirm + diffusion or screen
+        chosen = str(best(pool)["label"]) if pool else None
         region_figure(screen, args.dir)
         out = HERE / "study.md"
         tmp = out.with_name(".study.md.partial")
-        tmp.write_text(markdown(screen, confirm, chosen) + "\n")
+        tmp.write_text(markdown(screen, confirm, chosen, pool) + diffusion_markdown(diffusion, grid)
+                       + robust_markdown(list(robust.values())) + "\n")
         tmp.replace(out)
         log(f"wrote {out}")
         return 0

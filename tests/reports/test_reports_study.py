@@ -46,7 +46,7 @@ def test_the_selection_rule_prefers_claims_then_fewer_then_smaller_departures() 
     a = study.point("A=0.98,B=1.6", 0.35, 0.5)
     b = study.point("A=0.98,B=1.6", 0.35, 1.0)  # rigid: one departure fewer
     c = study.point("A=0.98,B=1.6", 0.6, 0.5)  # larger amplitude: closer to the printed 1
-    assert b.departures == a.departures - 1 == 2
+    assert b.departures == a.departures - 1 == 3  # linear diffusion counts one
     r30, r29 = record(a, 30), record(a, 29)
     assert sorted([a, b], key=lambda p: study.rank_key(p, r30)) == [b, a]
     assert sorted([b, a], key=lambda p: study.rank_key(p, r30 if p is a else r29)) == [a, b]
@@ -107,3 +107,16 @@ def test_robustness_is_the_share_of_points_passing() -> None:
     first, second = claims.CLAIMS[0].key, claims.CLAIMS[1].key
     assert rob[first] == pytest.approx(0.75) and rob[second] == pytest.approx(0.25)
     assert rob[claims.CLAIMS[2].key] == 0.0  # N/A never counts as passing
+
+
+def test_a_point_fixes_every_searched_quantity_whatever_the_preset_sets() -> None:
+    # the study's points are overrides of the calibrated preset: a quantity the preset
+    # sets must not leak into a point that searches it (the diffusion form above all)
+    for diffusion in ("linear", "quadratic"):
+        p = study.point("A=0.98,B=1.6", 0.05, 0.45, diffusion)
+        resolved = resolve("calibrated", p.overrides)
+        assert resolved["diffusion_form"] == diffusion
+        assert resolved["init_amplitude"] == 0.05
+        assert resolved["machine_stiffness"] == pytest.approx(study.machine_stiffness(0.45), rel=1e-15)
+    assert study.point("A=0.98,B=1.6", 0.05, 0.45).departures == 4  # linear: not the printed power
+    assert study.point("A=0.98,B=1.6", 0.05, 0.45, "quadratic").departures == 3
