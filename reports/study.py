@@ -169,7 +169,7 @@ PRINTED_DIFFUSION = "quadratic"
 #: of the linear form, whose 10/s stick-slip count does not settle with the
 #: grid (``grid_table``), while the report's check compares 200 with 400 cells
 #: only.
-DIFFUSION_RATIOS = (1.0, 0.75, 0.6, 0.5, 0.45, 0.4, 0.3)
+DIFFUSION_RATIOS = (1.0, 0.75, 0.7, 0.65, 0.6, 0.55, 0.5, 0.45, 0.4, 0.3)
 #: Grids of the diffusion stage's convergence table of the 10/s stick-slip.
 DIFFUSION_GRIDS = (100, 200, 400, 800)
 
