@@ -158,7 +158,7 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
 
 @njit
 def derived(c: np.ndarray, strain_rate: float, rho: float):
-    """The per-call constants of :func:`cell` (divisions by constants done once)."""
+    """The per-call constants of :func:`local_rates` (divisions by constants done once)."""
     tau, R0 = c[C_TAU], c[C_R0]
     vib = rho > 0.0
     return (
@@ -170,28 +170,49 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
     )
 
 
-@njit(inline="always")
-def cell(chi: float, mu: float, d):
-    """(gdot_pl, local dchi/dt) of one cell without derivatives (the RHS path): the
-    formulas of :func:`point` with the constants of :func:`derived`."""
-    inv_chi = 1.0 / chi
-    T = math.tanh(d[0] * mu * inv_chi)  # T (after simplified_meq)
-    mu0 = d[1] - d[2] * chi if chi < d[3] else d[4]  # s0
-    k = mu / mu0
-    kT = k * T
-    r = d[5]
-    m = 2.0 * T / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
-    E = math.exp(-inv_chi)
-    Tm = T - m
-    g = d[6] * E * Tm  # gammadot
-    bracket = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
+@njit
+def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray) -> None:
+    """gdot_pl into ``g`` and the local dchi/dt into ``src[:N]`` of every cell of the state
+    ``x``, without derivatives (the RHS path): the formulas of :func:`point` with the
+    constants of :func:`derived`; ``w`` is (2, N) scratch.
+
+    The cells are taken in passes, each one operation of the formulas over all cells, so
+    that the library calls (tanh, exp) of neighbouring cells overlap instead of waiting
+    for each other down one cell's chain; every cell's arithmetic is the same as cell by
+    cell, to the last bit.
+    """
+    n = g.size
+    mu = x[n]
+    inv_chi, T = w[0], w[1]
+    for i in range(n):
+        inv_chi[i] = 1.0 / x[i]
+    for i in range(n):
+        a = inv_chi[i]
+        T[i] = math.tanh(d[0] * mu * a)  # T (after simplified_meq)
+        inv_chi[i] = math.exp(-a)  # exp(-1/chi) of Lambda (lambda_eq), kept in place of 1/chi
+    E = inv_chi
+    for i in range(n):
+        chi = x[i]
+        Ti = T[i]
+        mu0 = d[1] - d[2] * chi if chi < d[3] else d[4]  # s0
+        k = mu / mu0
+        kT = k * Ti
+        r = d[5]
+        m = 2.0 * Ti / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
+        Tm = Ti - m
+        Ei = E[i]
+        g[i] = d[6] * Ei * Tm  # gammadot
+        src[i] = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
+        E[i] = d[11] * mu0 * Ei  # prefactor of the shear part of chidot, per second
     if d[9] > 0.0:
-        bracket -= d[9] * tanh((d[10] * g) ** 2) * chi * d[8]  # xi chi / chi_hat
-    src = d[11] * mu0 * E * bracket  # chidot, shear part, per second
+        for i in range(n):
+            src[i] -= d[9] * tanh((d[10] * g[i]) ** 2) * x[i] * d[8]  # xi chi / chi_hat
+    for i in range(n):
+        src[i] = E[i] * src[i]  # chidot, shear part, per second
     if d[12] > 0.0:
-        q = d[15] * g if d[13] else d[14]
-        src += d[12] * (1.0 - exp_neg((q * q) * d[16]) * chi * d[17])  # vibration part
-    return g, src
+        for i in range(n):
+            q = d[15] * g[i] if d[13] else d[14]
+            src[i] += d[12] * (1.0 - exp_neg((q * q) * d[16]) * x[i] * d[17])  # vibration part
 
 
 @njit
@@ -211,14 +232,10 @@ def face_d(g: float, c: np.ndarray):
 def rhs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, g: np.ndarray, out: np.ndarray):
     """dx/dt into ``out``; ``g`` receives the cell plastic rates (model.rhs)."""
     n = g.size
-    mu = x[n]
+    local_rates(x, derived(c, strain_rate, rho), g, out, np.empty((2, n)))
     total = 0.0
-    d = derived(c, strain_rate, rho)
     for i in range(n):
-        gi, si = cell(x[i], mu, d)
-        g[i] = gi
-        out[i] = si
-        total += gi
+        total += g[i]
     if c[C_D0A2] > 0.0:
         inv_dy2 = 1.0 / (c[C_DY] * c[C_DY])
         for i in range(n - 1):
@@ -437,10 +454,9 @@ def outputs(xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray, c: np.ndar
             window: float, thickness: float, gpl: np.ndarray, loc: np.ndarray, bw: np.ndarray) -> None:
     """Plastic rates (K, N), localization fraction and band width (K) of K states."""
     n = y.size
+    src = np.empty(n)
+    w = np.empty((2, n))
     for k in range(xs.shape[0]):
-        mu = xs[k, n]
-        d = derived(c, strain_rate[k], rho[k])
-        for i in range(n):
-            gpl[k, i], _ = cell(xs[k, i], mu, d)
+        local_rates(xs[k], derived(c, strain_rate[k], rho[k]), gpl[k], src, w)
         loc[k] = localization_fraction(y, gpl[k], window, thickness)
         bw[k] = band_width(y, gpl[k])
