@@ -91,11 +91,13 @@ def change_D(D: np.ndarray, order: int, factor: float, work: np.ndarray) -> None
             RU[i, j] = s
     n = D.shape[1]
     for i in range(order + 1):
+        # work[i] = sum_k RU[k, i] D[k], the terms added in order of k
         for j in range(n):
-            s = 0.0
-            for k in range(order + 1):
-                s += RU[k, i] * D[k, j]
-            work[i, j] = s
+            work[i, j] = 0.0
+        for k in range(order + 1):
+            r = RU[k, i]
+            for j in range(n):
+                work[i, j] += r * D[k, j]
     for i in range(order + 1):
         for j in range(n):
             D[i, j] = work[i, j]
@@ -229,17 +231,22 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                 lu_valid = False
             h = t_new - t
             h_abs = abs(h)
+            # y_predict = sum_j D[j], psi = sum_j>0 D[j] gamma[j] / alpha[order], the terms
+            # added in order of j (row by row, so that each row is one pass over the state)
             for i in range(n3):
-                s = 0.0
-                for j in range(order + 1):
-                    s += D[j, i]
-                y_predict[i] = s
-                scale[i] = 1.0 / (atol + rtol * abs(s))
+                y_predict[i] = 0.0
+                psi[i] = 0.0
+            for j in range(order + 1):
+                for i in range(n3):
+                    y_predict[i] += D[j, i]
+            for j in range(1, order + 1):
+                gj = gamma[j]
+                for i in range(n3):
+                    psi[i] += D[j, i] * gj
+            a = alpha[order]
             for i in range(n3):
-                s = 0.0
-                for j in range(1, order + 1):
-                    s += D[j, i] * gamma[j]
-                psi[i] = s / alpha[order]
+                scale[i] = 1.0 / (atol + rtol * abs(y_predict[i]))
+                psi[i] /= a
             converged = False
             ch = h / alpha[order]
             while not converged:
@@ -258,15 +265,21 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                     _fun(fs, iv, x, t_new, c, g, f)
                     finite = True
                     for i in range(n3):
-                        if not math.isfinite(f[i]):
-                            finite = False
-                            break
+                        finite &= math.isfinite(f[i])
+                        dy[i] = ch * f[i] - psi[i] - d[i]
                     if not finite:
                         break
-                    for i in range(n3):
-                        dy[i] = ch * f[i] - psi[i] - d[i]
                     kernels.solve(jac, lu, ipiv, dy)
-                    dy_norm = _norm(dy, scale)
+                    # the norm of dy, and x, d advanced by dy in the same pass: if the
+                    # iteration stops here as diverging, x and d are not used again (the next
+                    # attempt starts afresh from y_predict)
+                    sq = 0.0
+                    for i in range(n3):
+                        q = dy[i] * scale[i]
+                        sq += q * q
+                        x[i] += dy[i]
+                        d[i] += dy[i]
+                    dy_norm = math.sqrt(sq / n3)
                     if dy_norm_old < 0.0:
                         rate = -1.0
                     else:
@@ -276,9 +289,6 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                         rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * dy_norm > tol
                     ):
                         break
-                    for i in range(n3):
-                        x[i] += dy[i]
-                        d[i] += dy[i]
                     if dy_norm == 0.0 or (rate >= 0.0 and rate / (1.0 - rate) * dy_norm < tol):
                         converged = True
                         break
@@ -300,8 +310,12 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             for i in range(n3):
                 scale[i] = 1.0 / (atol + rtol * abs(x[i]))
-                err[i] = error_const[order] * d[i]
-            error_norm = _norm(err, scale)
+            ec = error_const[order]
+            sq = 0.0
+            for i in range(n3):
+                q = ec * d[i] * scale[i]
+                sq += q * q
+            error_norm = math.sqrt(sq / n3)
             if error_norm > 1.0:
                 factor = max(MIN_FACTOR, safety * error_norm ** (-1.0 / (order + 1)))
                 h_abs *= factor

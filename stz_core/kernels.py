@@ -292,10 +292,12 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
     The tridiagonal block T is factored with partial pivoting (as LAPACK gttrf),
     then z = T^-1 u for the border column u and the Schur complement
     s = w - v.z, so each solve is two tridiagonal sweeps and a dot product.
-    lu rows: 0 dl, 1 1/d, 2 du, 3 du2, 4 z, 5 v (and ch in lu[5, N]), 6 s at [6, 0].
+    lu rows: 0 dl, 1 1/d, 2 du, 3 du2, 4 z, 5 v (and ch in lu[5, N]), 6 s at [6, 0] and
+    at [6, 1] 1 if rows were interchanged, else 0.
     """
     n = ipiv.size
     dl, d, du, du2 = lu[0], lu[1], lu[2], lu[3]
+    lu[6, 1] = 0.0
     for i in range(n):
         d[i] = 1.0 - ch * jac[1, i]
         du2[i] = 0.0
@@ -320,6 +322,7 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
                 du2[i] = du[i + 1]
                 du[i + 1] = -fact * du[i + 1]
             ipiv[i] = i + 1
+            lu[6, 1] = 1.0
     ipiv[n - 1] = n - 1
     for i in range(n):
         if d[i] == 0.0:
@@ -340,19 +343,38 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
 
 @njit
 def _tri_solve(lu: np.ndarray, ipiv: np.ndarray, b: np.ndarray) -> None:
-    """Solve T b_new = b in place with the factors of :func:`factor` (LAPACK gttrs)."""
+    """Solve T b_new = b in place with the factors of :func:`factor` (LAPACK gttrs).
+
+    The entry each sweep carries to the next row is kept in a register rather than
+    read back from ``b``; without row interchanges (``lu[6, 1] == 0``, the usual case)
+    du2 is zero and its term is left out.  Same arithmetic as gttrs, to the last bit."""
     n = ipiv.size
     dl, d, du, du2 = lu[0], lu[1], lu[2], lu[3]
+    cur = b[0]
     for i in range(n - 1):
-        ip = ipiv[i]
-        temp = b[2 * i + 1 - ip] - dl[i] * b[ip]
-        b[i] = b[ip]
-        b[i + 1] = temp
-    b[n - 1] *= d[n - 1]
-    if n > 1:
-        b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) * d[n - 2]
-    for i in range(n - 3, -1, -1):
-        b[i] = (b[i] - du[i] * b[i + 1] - du2[i] * b[i + 2]) * d[i]
+        if ipiv[i] == i:
+            nxt = b[i + 1] - dl[i] * cur
+            b[i] = cur
+        else:
+            nxt = cur - dl[i] * b[i + 1]
+            b[i] = b[i + 1]
+        cur = nxt
+    b2 = cur * d[n - 1]
+    b[n - 1] = b2
+    if n < 2:
+        return
+    b1 = (b[n - 2] - du[n - 2] * b2) * d[n - 2]
+    b[n - 2] = b1
+    if lu[6, 1] == 0.0:
+        for i in range(n - 3, -1, -1):
+            b1 = (b[i] - du[i] * b1) * d[i]
+            b[i] = b1
+    else:
+        for i in range(n - 3, -1, -1):
+            b0 = (b[i] - du[i] * b1 - du2[i] * b2) * d[i]
+            b[i] = b0
+            b2 = b1
+            b1 = b0
 
 
 @njit

@@ -81,15 +81,22 @@ def test_analytic_jacobian_equals_complex_step_jacobian(case, sign, rho):
 
 
 @pytest.mark.parametrize("ch", [1e-7, 1e-4, 1e-2, 1.0])
-def test_bordered_tridiagonal_solve_equals_dense_solve(ch):
+@pytest.mark.parametrize("pivoting", [True, False])
+def test_bordered_tridiagonal_solve_equals_dense_solve(ch, pivoting):
     m = _model(0)
     c = kernels.constants_array(m)
     rng = np.random.default_rng(5)
     x = _random_state(m, rng, 1.0)
     jac = np.empty((6, m.n + 1))
     kernels.jacobian(x, 100.0, 0.0, c, np.empty((4, m.n)), jac)
-    # sub-diagonal entries of M larger than the diagonal, so that row pivoting is exercised
-    jac[0] = rng.normal(0.0, 3.0, m.n + 1) / ch
+    if pivoting:
+        # sub-diagonal entries of M larger than the diagonal, so that row pivoting is exercised
+        jac[0] = rng.normal(0.0, 3.0, m.n + 1) / ch
+    else:
+        # a diagonally dominant M (off-diagonals below a third of the diagonal): no interchange
+        jac[0] = rng.uniform(-0.3, 0.3, m.n + 1) / ch
+        jac[2] = rng.uniform(-0.3, 0.3, m.n + 1) / ch
+        jac[1] = -rng.uniform(0.0, 1.0, m.n + 1) / ch
     M = np.eye(m.size) - ch * kernels.dense_jacobian(jac, m.n)
     lu = np.empty((7, m.n + 1))
     ipiv = np.empty(m.n, dtype=np.int64)
@@ -98,7 +105,7 @@ def test_bordered_tridiagonal_solve_equals_dense_solve(ch):
     sol = b.copy()
     kernels.solve(jac, lu, ipiv, sol)
     ref = np.linalg.solve(M, b)
-    assert np.any(ipiv != np.arange(m.n))
+    assert np.any(ipiv != np.arange(m.n)) == pivoting
     assert np.max(np.abs(sol - ref)) < 1e-14 * np.abs(ref).max() * np.linalg.cond(M)
 
 
