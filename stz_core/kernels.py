@@ -171,10 +171,11 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
 
 
 @njit
-def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray) -> None:
+def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray, chidot: bool = True) -> None:
     """gdot_pl into ``g`` and the local dchi/dt into ``src[:N]`` of every cell of the state
     ``x``, without derivatives (the RHS path): the formulas of :func:`point` with the
-    constants of :func:`derived`; ``w`` is (2, N) scratch.
+    constants of :func:`derived`; ``w`` is (2, N) scratch.  Without ``chidot`` only ``g``
+    is meant (``src`` is left partly done), for outputs.
 
     The cells are taken in passes, each one operation of the formulas over all cells, so
     that the library calls (tanh, exp) of neighbouring cells overlap instead of waiting
@@ -204,6 +205,8 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray)
         g[i] = d[6] * Ei * Tm  # gammadot
         src[i] = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
         E[i] = d[11] * mu0 * Ei  # prefactor of the shear part of chidot, per second
+    if not chidot:
+        return
     if d[9] > 0.0:
         for i in range(n):
             src[i] -= d[9] * tanh((d[10] * g[i]) ** 2) * x[i] * d[8]  # xi chi / chi_hat
@@ -479,6 +482,6 @@ def outputs(xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray, c: np.ndar
     src = np.empty(n)
     w = np.empty((2, n))
     for k in range(xs.shape[0]):
-        local_rates(xs[k], derived(c, strain_rate[k], rho[k]), gpl[k], src, w)
+        local_rates(xs[k], derived(c, strain_rate[k], rho[k]), gpl[k], src, w, False)
         loc[k] = localization_fraction(y, gpl[k], window, thickness)
         bw[k] = band_width(y, gpl[k])
