@@ -170,37 +170,61 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
     )
 
 
+@njit(inline="always")
+def _tanh_arg(x: float) -> float:
+    """The argument of expm1 from which :func:`_tanh_end` makes tanh(x)."""
+    a = abs(x)
+    return -2.0 * a if a < 1.0 else 2.0 * a
+
+
+@njit(inline="always")
+def _tanh_end(x: float, t: float) -> float:
+    """tanh(x) from t = expm1(_tanh_arg(x)), as the C library computes it (fdlibm's tanh,
+    glibc's: the same value to the last bit there), cut in two so that the expm1 of all
+    cells run back to back and these divisions vectorise."""
+    a = abs(x)
+    if a < 1.0:
+        z = -t / (t + 2.0)
+    elif a < 22.0:
+        z = 1.0 - 2.0 / (t + 2.0)
+    elif a >= 22.0:
+        z = 1.0
+    else:
+        return x  # nan
+    return math.copysign(z, x)
+
+
 @njit
 def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray, chidot: bool = True) -> None:
     """gdot_pl into ``g`` and the local dchi/dt into ``src[:N]`` of every cell of the state
     ``x``, without derivatives (the RHS path): the formulas of :func:`point` with the
-    constants of :func:`derived`; ``w`` is (2, N) scratch.  Without ``chidot`` only ``g``
+    constants of :func:`derived`; ``w`` is (3, N) scratch.  Without ``chidot`` only ``g``
     is meant (``src`` is left partly done), for outputs.
 
     The cells are taken in passes, each one operation of the formulas over all cells, so
-    that the library calls (tanh, exp) of neighbouring cells overlap instead of waiting
-    for each other down one cell's chain; every cell's arithmetic is the same as cell by
-    cell, to the last bit.
+    that the library calls (expm1 for tanh, exp) of neighbouring cells overlap instead of
+    waiting for each other down one cell's chain, and the arithmetic between them
+    vectorises; every cell's arithmetic is the same as cell by cell.
     """
     n = g.size
     mu = x[n]
-    inv_chi, T = w[0], w[1]
+    E, z, t = w[0], w[1], w[2]
     for i in range(n):
-        inv_chi[i] = 1.0 / x[i]
+        a = 1.0 / x[i]
+        E[i] = a
+        z[i] = d[0] * mu * a  # argument of T (after simplified_meq)
     for i in range(n):
-        a = inv_chi[i]
-        T[i] = math.tanh(d[0] * mu * a)  # T (after simplified_meq)
-        inv_chi[i] = math.exp(-a)  # exp(-1/chi) of Lambda (lambda_eq), kept in place of 1/chi
-    E = inv_chi
+        E[i] = math.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
+        t[i] = math.expm1(_tanh_arg(z[i]))
     for i in range(n):
         chi = x[i]
-        Ti = T[i]
+        T = _tanh_end(z[i], t[i])  # T = tanh(eps0 mu / (eps_Z chi)) (after simplified_meq)
         mu0 = d[1] - d[2] * chi if chi < d[3] else d[4]  # s0
         k = mu / mu0
-        kT = k * Ti
+        kT = k * T
         r = d[5]
-        m = 2.0 * Ti / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
-        Tm = Ti - m
+        m = 2.0 * T / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
+        Tm = T - m
         Ei = E[i]
         g[i] = d[6] * Ei * Tm  # gammadot
         src[i] = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
@@ -208,10 +232,20 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
     if not chidot:
         return
     if d[9] > 0.0:
+        # xi = xi0 tanh((tau_fr gdot_pl)^2) (before chidot_final); tanh by its series
+        # u (1 - u^2/3) where that is exact to rounding (u < 1e-5, see :func:`tanh`)
         for i in range(n):
-            src[i] -= d[9] * tanh((d[10] * g[i]) ** 2) * x[i] * d[8]  # xi chi / chi_hat
-    for i in range(n):
-        src[i] = E[i] * src[i]  # chidot, shear part, per second
+            u = (d[10] * g[i]) ** 2
+            z[i] = u
+            if u >= 1e-5:
+                t[i] = math.expm1(_tanh_arg(u))
+        for i in range(n):
+            u = z[i]
+            th = u * (1.0 - u * u / 3.0) if u < 1e-5 else _tanh_end(u, t[i])
+            src[i] = E[i] * (src[i] - d[9] * th * x[i] * d[8])  # xi chi / chi_hat; chidot, shear part
+    else:
+        for i in range(n):
+            src[i] = E[i] * src[i]  # chidot, shear part, per second
     if d[12] > 0.0:
         for i in range(n):
             q = d[15] * g[i] if d[13] else d[14]
@@ -235,7 +269,7 @@ def face_d(g: float, c: np.ndarray):
 def rhs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, g: np.ndarray, out: np.ndarray):
     """dx/dt into ``out``; ``g`` receives the cell plastic rates (model.rhs)."""
     n = g.size
-    local_rates(x, derived(c, strain_rate, rho), g, out, np.empty((2, n)))
+    local_rates(x, derived(c, strain_rate, rho), g, out, np.empty((3, n)))
     total = 0.0
     for i in range(n):
         total += g[i]
@@ -480,7 +514,7 @@ def outputs(xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray, c: np.ndar
     """Plastic rates (K, N), localization fraction and band width (K) of K states."""
     n = y.size
     src = np.empty(n)
-    w = np.empty((2, n))
+    w = np.empty((3, n))
     for k in range(xs.shape[0]):
         local_rates(xs[k], derived(c, strain_rate[k], rho[k]), gpl[k], src, w, False)
         loc[k] = localization_fraction(y, gpl[k], window, thickness)

@@ -133,3 +133,25 @@ def test_output_diagnostics_equal_the_reference():
     assert kernels.localization_fraction(y, g, 0.1, m.grid.thickness) == pytest.approx(
         diagnostics.localization_fraction(y, g, 0.1, m.grid.thickness), rel=1e-12)
     assert kernels.band_width(y, g) == pytest.approx(diagnostics.band_width(y, g), rel=1e-12)
+
+
+def test_tanh_from_expm1_is_the_c_library_tanh():
+    """The right-hand side's tanh in two steps (expm1, then a division) against the C
+    library's tanh (Python's math.tanh): within one unit in the last place everywhere, and
+    to the last bit with glibc, whose tanh it is; signed zeros, infinities and nan kept."""
+    import math
+    import platform
+
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([
+        rng.uniform(-30.0, 30.0, 4000), rng.uniform(-1.5, 1.5, 4000), 10.0 ** rng.uniform(-30, 0, 2000),
+        -(10.0 ** rng.uniform(-30, 0, 2000)), [0.0, -0.0, 1.0, -1.0, 22.0, -22.0, 300.0, -300.0],
+        np.nextafter([1.0, 22.0], 0.0), [np.inf, -np.inf],
+    ])
+    got = np.array([kernels._tanh_end(x, math.expm1(kernels._tanh_arg(x))) for x in xs])
+    ref = np.array([math.tanh(x) for x in xs])
+    assert np.all(np.abs(got - ref) <= np.spacing(np.abs(ref)))
+    assert np.array_equal(np.signbit(got), np.signbit(ref))
+    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+        assert np.array_equal(got, ref)
+    assert math.isnan(kernels._tanh_end(math.nan, math.expm1(kernels._tanh_arg(math.nan))))
