@@ -269,17 +269,25 @@ def face_d(g: float, c: np.ndarray):
 def rhs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, g: np.ndarray, out: np.ndarray):
     """dx/dt into ``out``; ``g`` receives the cell plastic rates (model.rhs)."""
     n = g.size
-    local_rates(x, derived(c, strain_rate, rho), g, out, np.empty((3, n)))
+    w = np.empty((3, n))
+    local_rates(x, derived(c, strain_rate, rho), g, out, w)
     total = 0.0
-    for i in range(n):
-        total += g[i]
-    if c[C_D0A2] > 0.0:
+    if c[C_D0A2] > 0.0 and n > 1:
         inv_dy2 = 1.0 / (c[C_DY] * c[C_DY])
-        for i in range(n - 1):
-            D, _ = face_d(0.5 * (g[i] + g[i + 1]), c)
-            flux = D * (x[i + 1] - x[i]) * inv_dy2
-            out[i] += flux
-            out[i + 1] -= flux
+        flux = w[0]
+        for f in range(n - 1):
+            D, _ = face_d(0.5 * (g[f] + g[f + 1]), c)
+            flux[f] = D * (x[f + 1] - x[f]) * inv_dy2
+            total += g[f]
+        total += g[n - 1]
+        # flux f enters cell f with +, cell f + 1 with - (each cell: the face below first)
+        out[0] += flux[0]
+        for i in range(1, n - 1):
+            out[i] = out[i] - flux[i - 1] + flux[i]
+        out[n - 1] -= flux[n - 2]
+    else:
+        for i in range(n):
+            total += g[i]
     mean = total / n
     out[n] = c[C_GP] * (strain_rate - mean)  # eq. sdot / p
     out[n + 1] = mean
