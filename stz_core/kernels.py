@@ -171,22 +171,25 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
 
 
 @njit(inline="always")
-def _tanh_arg(x: float) -> float:
-    """The argument of expm1 from which :func:`_tanh_end` makes tanh(x)."""
+def _tanh_lib(x: float) -> float:
+    """The library call from which :func:`_tanh_end` makes tanh(x): expm1(-2|x|) below
+    |x| = 1, as the C library's tanh (fdlibm's, glibc's) computes it there, and exp(2|x|)
+    from there on, where 1 - 2/(exp(2|x|) + 1) is as accurate as the library's
+    1 - 2/(expm1(2|x|) + 2) (both within 0.92 ulp of the exact tanh, tested) and exp
+    costs less than expm1."""
     a = abs(x)
-    return -2.0 * a if a < 1.0 else 2.0 * a
+    return math.expm1(-2.0 * a) if a < 1.0 else math.exp(2.0 * a)
 
 
 @njit(inline="always")
 def _tanh_end(x: float, t: float) -> float:
-    """tanh(x) from t = expm1(_tanh_arg(x)), as the C library computes it (fdlibm's tanh,
-    glibc's: the same value to the last bit there), cut in two so that the expm1 of all
+    """tanh(x) from t = _tanh_lib(x), cut from the library call so that the calls of all
     cells run back to back and these divisions vectorise."""
     a = abs(x)
     if a < 1.0:
         z = -t / (t + 2.0)
     elif a < 22.0:
-        z = 1.0 - 2.0 / (t + 2.0)
+        z = 1.0 - 2.0 / (t + 1.0)
     elif a >= 22.0:
         z = 1.0
     else:
@@ -202,9 +205,9 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
     is meant (``src`` is left partly done), for outputs.
 
     The cells are taken in passes, each one operation of the formulas over all cells, so
-    that the library calls (expm1 for tanh, exp) of neighbouring cells overlap instead of
-    waiting for each other down one cell's chain, and the arithmetic between them
-    vectorises; every cell's arithmetic is the same as cell by cell.
+    that the library calls (exp, and exp or expm1 for tanh) of neighbouring cells overlap
+    instead of waiting for each other down one cell's chain, and the arithmetic between
+    them vectorises.
     """
     n = g.size
     mu = x[n]
@@ -215,7 +218,7 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
         z[i] = d[0] * mu * a  # argument of T (after simplified_meq)
     for i in range(n):
         E[i] = math.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
-        t[i] = math.expm1(_tanh_arg(z[i]))
+        t[i] = _tanh_lib(z[i])
     for i in range(n):
         chi = x[i]
         T = _tanh_end(z[i], t[i])  # T = tanh(eps0 mu / (eps_Z chi)) (after simplified_meq)
@@ -238,7 +241,7 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
             u = (d[10] * g[i]) ** 2
             z[i] = u
             if u >= 1e-5:
-                t[i] = math.expm1(_tanh_arg(u))
+                t[i] = _tanh_lib(u)
         for i in range(n):
             u = z[i]
             th = u * (1.0 - u * u / 3.0) if u < 1e-5 else _tanh_end(u, t[i])

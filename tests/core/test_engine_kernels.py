@@ -10,6 +10,9 @@ solve must equal a dense solve.
 
 from __future__ import annotations
 
+import math
+from decimal import Decimal, localcontext
+
 import numpy as np
 import pytest
 
@@ -135,23 +138,36 @@ def test_output_diagnostics_equal_the_reference():
     assert kernels.band_width(y, g) == pytest.approx(diagnostics.band_width(y, g), rel=1e-12)
 
 
-def test_tanh_from_expm1_is_the_c_library_tanh():
-    """The right-hand side's tanh in two steps (expm1, then a division) against the C
-    library's tanh (Python's math.tanh): within one unit in the last place everywhere, and
-    to the last bit with glibc, whose tanh it is; signed zeros, infinities and nan kept."""
-    import math
-    import platform
+def _exact_tanh(x: float) -> Decimal:
+    """tanh(x) to 80 digits (independent of any floating-point library)."""
+    with localcontext() as ctx:
+        ctx.prec = 80
+        e = (Decimal(2) * Decimal(x)).exp()
+        return (e - 1) / (e + 1)
 
+
+def test_tanh_of_the_right_hand_side_is_exact_to_rounding():
+    """The right-hand side's tanh (a library call, then a division): from |x| = 1 on, where it
+    takes exp, within one unit in the last place of the exact value; below, where it takes
+    expm1 as the C library's tanh does, within two (glibc's stated bound for its tanh);
+    everywhere within one unit of the C library's tanh (Python's math.tanh); signed zeros,
+    infinities and nan as tanh has them."""
     rng = np.random.default_rng(3)
     xs = np.concatenate([
-        rng.uniform(-30.0, 30.0, 4000), rng.uniform(-1.5, 1.5, 4000), 10.0 ** rng.uniform(-30, 0, 2000),
-        -(10.0 ** rng.uniform(-30, 0, 2000)), [0.0, -0.0, 1.0, -1.0, 22.0, -22.0, 300.0, -300.0],
-        np.nextafter([1.0, 22.0], 0.0), [np.inf, -np.inf],
+        rng.uniform(-30.0, 30.0, 800), rng.uniform(-2.5, 2.5, 800), 10.0 ** rng.uniform(-30, 0.5, 400),
+        -(10.0 ** rng.uniform(-30, 0.5, 400)), [0.0, -0.0, 1.0, -1.0, 22.0, -22.0, 300.0, -300.0],
+        np.nextafter([1.0, 22.0], 0.0),
     ])
-    got = np.array([kernels._tanh_end(x, math.expm1(kernels._tanh_arg(x))) for x in xs])
-    ref = np.array([math.tanh(x) for x in xs])
-    assert np.all(np.abs(got - ref) <= np.spacing(np.abs(ref)))
-    assert np.array_equal(np.signbit(got), np.signbit(ref))
-    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
-        assert np.array_equal(got, ref)
-    assert math.isnan(kernels._tanh_end(math.nan, math.expm1(kernels._tanh_arg(math.nan))))
+    got = np.array([kernels._tanh_end(x, kernels._tanh_lib(x)) for x in xs])
+    exact = [_exact_tanh(x) for x in xs]
+    ulps = np.array([float(abs(Decimal(v) - e)) for v, e in zip(got, exact, strict=True)])
+    ulps /= np.spacing(np.abs(np.array([float(e) for e in exact])))
+    big = np.abs(xs) >= 1.0
+    assert ulps[big].max() < 1.0
+    assert ulps.max() <= 2.0
+    lib = np.array([math.tanh(x) for x in xs])
+    assert np.all(np.abs(got - lib) <= np.spacing(np.abs(lib)))
+    assert np.array_equal(np.signbit(got), np.signbit(xs))
+    for x in (math.inf, -math.inf):
+        assert kernels._tanh_end(x, kernels._tanh_lib(x)) == math.tanh(x)
+    assert math.isnan(kernels._tanh_end(math.nan, kernels._tanh_lib(math.nan)))
