@@ -1,11 +1,11 @@
 """The compiled engine against the scipy engine: a stick-slip run at the converged
-tolerance, the tolerance scan that finds it, and the twelve Fig. 3 runs at a tight
-tolerance (every series compared).
+tolerance, the tolerance scan that finds it, and the twelve Fig. 3 runs and the nine
+intermittent-vibration runs at a tight tolerance (every series compared).
 
 Usage:
   python benchmarks/bench_engine.py stick-slip [--repeats K] [--rtol R]
   python benchmarks/bench_engine.py scan [--pair RTOL,ATOL ...]
-  python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A]
+  python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A] [--runs fig3|iv|all]
   python benchmarks/bench_engine.py calls [--n-cells N]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
 r10-frictional-unvibrated, preset calibrated, 200 cells, init_amplitude 0.1,
@@ -25,6 +25,14 @@ from stz_core.scenarios import SCENARIOS, get
 
 STICK_SLIP = ("r10-frictional-unvibrated", "calibrated", {"init_amplitude": 0.1, "strain_end": 7.0})
 FIG3 = [n for n in SCENARIOS if n.startswith("r")]
+IV = [n for n in SCENARIOS if n.startswith("iv-")]
+#: Run sets of the tight-tolerance comparison (option --runs) and their headings.
+RUN_SETS = {"fig3": FIG3, "iv": IV, "all": FIG3 + IV}
+RUN_TITLES = {
+    "fig3": "Twelve Fig. 3 runs",
+    "iv": "Nine intermittent-vibration runs",
+    "all": "Twelve Fig. 3 and nine intermittent-vibration runs",
+}
 
 
 def _stick_slip(over: dict):
@@ -92,9 +100,10 @@ def scan(pairs: list[tuple[float, float]]) -> None:
     print()
 
 
-def fig3(preset: str | None, rtol: float, atol: float) -> None:
-    """The twelve Fig. 3 runs with both engines at a tight tolerance: every series."""
-    print(f"### Twelve Fig. 3 runs, both engines (preset {preset or 'table1'}, rtol {rtol:g}, "
+def fig3(preset: str | None, rtol: float, atol: float, runs: str = "all") -> None:
+    """The runs of ``RUN_SETS[runs]`` (Fig. 3, intermittent vibrations or both) with both
+    engines at a tight tolerance: every series."""
+    print(f"### {RUN_TITLES[runs]}, both engines (preset {preset or 'table1'}, rtol {rtol:g}, "
           f"atol {atol:g})\n")
     print("| scenario | compiled (s) | scipy (s) | ratio | max stress diff / p | max chi diff "
           "| max rel. diff, other series | drops (c/s) |")
@@ -102,7 +111,7 @@ def fig3(preset: str | None, rtol: float, atol: float) -> None:
     worst = 0.0
     tc = ts = 0.0
     run(SCENARIOS[FIG3[0]].params(preset, {"strain_end": 0.05}))  # load the compiled code
-    for name in FIG3:
+    for name in RUN_SETS[runs]:
         sc = SCENARIOS[name]
         out, wall = {}, {}
         for engine in ("compiled", "scipy"):
@@ -194,6 +203,8 @@ def main() -> None:
     c.add_argument("--preset", default=None)
     c.add_argument("--rtol", type=float, default=1e-10)
     c.add_argument("--atol", type=float, default=1e-12)
+    c.add_argument("--runs", choices=tuple(RUN_SETS), default="all",
+                   help="the Fig. 3 runs, the intermittent-vibration runs (iv-*) or both (default)")
     d = sub.add_parser("calls")
     d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
@@ -205,7 +216,7 @@ def main() -> None:
     elif args.what == "calls":
         calls(args.n_cells)
     else:
-        fig3(args.preset, args.rtol, args.atol)
+        fig3(args.preset, args.rtol, args.atol, args.runs)
 
 
 if __name__ == "__main__":
