@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from . import numba_cache
+from . import libm, numba_cache
 from .model import Model
 
 njit = numba_cache.njit
@@ -64,7 +64,7 @@ def exp_neg(a: float) -> float:
     next term is below 5e-22), which spares the library call in cells with little flow."""
     if a < 1e-5:
         return 1.0 - a * (1.0 - a * (0.5 - a / 6.0))
-    return math.exp(-a)
+    return libm.exp(-a)
 
 
 @njit
@@ -178,7 +178,7 @@ def _tanh_lib(x: float) -> float:
     1 - 2/(expm1(2|x|) + 2) (both within 0.92 ulp of the exact tanh, tested) and exp
     costs less than expm1."""
     a = abs(x)
-    return math.expm1(-2.0 * a) if a < 1.0 else math.exp(2.0 * a)
+    return math.expm1(-2.0 * a) if a < 1.0 else libm.exp(2.0 * a)
 
 
 @njit(inline="always")
@@ -217,7 +217,7 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
         E[i] = a
         z[i] = d[0] * mu * a  # argument of T (after simplified_meq)
     for i in range(n):
-        E[i] = math.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
+        E[i] = libm.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
         t[i] = _tanh_lib(z[i])
     for i in range(n):
         chi = x[i]

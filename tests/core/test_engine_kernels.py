@@ -171,3 +171,27 @@ def test_tanh_of_the_right_hand_side_is_exact_to_rounding():
     for x in (math.inf, -math.inf):
         assert kernels._tanh_end(x, kernels._tanh_lib(x)) == math.tanh(x)
     assert math.isnan(kernels._tanh_end(math.nan, kernels._tanh_lib(math.nan)))
+
+
+def test_library_exp_of_compiled_code_is_numbas_math_exp():
+    """:func:`stz_core.libm.exp` (the C library's exp called directly) against numba's
+    math.exp, to the last bit, over the whole range (overflow, underflow, inf, nan)."""
+    from numba import njit
+
+    from stz_core import libm
+
+    @njit
+    def both(xs, a, b):
+        for i in range(xs.size):
+            a[i] = libm.exp(xs[i])
+            b[i] = math.exp(xs[i])
+
+    rng = np.random.default_rng(8)
+    xs = np.concatenate([
+        rng.uniform(-750.0, 715.0, 20000), rng.uniform(-40.0, 40.0, 20000), rng.normal(0.0, 1e-8, 1000),
+        [0.0, -0.0, 709.78, 709.79, -745.1, -745.2, np.inf, -np.inf, np.nan],
+    ])
+    a, b = np.empty_like(xs), np.empty_like(xs)
+    both(xs, a, b)
+    assert np.array_equal(a, b, equal_nan=True)
+    assert libm.SOURCE in ("C library", "numba")
