@@ -170,15 +170,25 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
     )
 
 
+#: From here on tanh is 1 in double precision (2 / (exp(2|x|) + 1) is below half a unit
+#: of 1 from |x| = 19.06 on), as the library's tanh returns it.
+TANH_ONE = 19.1
+
+
 @njit(inline="always")
 def _tanh_lib(x: float) -> float:
     """The library call from which :func:`_tanh_end` makes tanh(x): expm1(-2|x|) below
     |x| = 1, as the C library's tanh (fdlibm's, glibc's) computes it there, and exp(2|x|)
     from there on, where 1 - 2/(exp(2|x|) + 1) is as accurate as the library's
     1 - 2/(expm1(2|x|) + 2) (both within 0.92 ulp of the exact tanh, tested) and exp
-    costs less than expm1."""
+    costs less than expm1; none from |x| = TANH_ONE on (or for nan), where the
+    result does not depend on it."""
     a = abs(x)
-    return math.expm1(-2.0 * a) if a < 1.0 else libm.exp(2.0 * a)
+    if a < 1.0:
+        return math.expm1(-2.0 * a)
+    if a < TANH_ONE:
+        return libm.exp(2.0 * a)
+    return 0.0
 
 
 @njit(inline="always")
@@ -188,9 +198,9 @@ def _tanh_end(x: float, t: float) -> float:
     a = abs(x)
     if a < 1.0:
         z = -t / (t + 2.0)
-    elif a < 22.0:
+    elif a < TANH_ONE:
         z = 1.0 - 2.0 / (t + 1.0)
-    elif a >= 22.0:
+    elif a >= TANH_ONE:
         z = 1.0
     else:
         return x  # nan

@@ -155,8 +155,9 @@ def test_tanh_of_the_right_hand_side_is_exact_to_rounding():
     rng = np.random.default_rng(3)
     xs = np.concatenate([
         rng.uniform(-30.0, 30.0, 800), rng.uniform(-2.5, 2.5, 800), 10.0 ** rng.uniform(-30, 0.5, 400),
-        -(10.0 ** rng.uniform(-30, 0.5, 400)), [0.0, -0.0, 1.0, -1.0, 22.0, -22.0, 300.0, -300.0],
-        np.nextafter([1.0, 22.0], 0.0),
+        -(10.0 ** rng.uniform(-30, 0.5, 400)),
+        [0.0, -0.0, 1.0, -1.0, 19.0616, 19.1, -19.1, 22.0, -22.0, 300.0, -300.0],
+        np.nextafter([1.0, 19.1], 0.0),
     ])
     got = np.array([kernels._tanh_end(x, kernels._tanh_lib(x)) for x in xs])
     exact = [_exact_tanh(x) for x in xs]
