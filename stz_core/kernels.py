@@ -67,16 +67,27 @@ def exp_neg(a: float) -> float:
     return libm.exp(-a)
 
 
+@njit(inline="always")
+def _point_z(chi: float, mu: float, c: np.ndarray) -> float:
+    """The argument of T of :func:`point`."""
+    return c[C_EPS0] * mu / (c[C_EPSZ] * chi)
+
+
 @njit
 def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
     """(gdot_pl, local dchi/dt) of one cell and their derivatives in chi and mu.
 
     Returns (g, s, g_chi, g_mu, s_chi, s_mu); eqs. as in rheology.local_rates.
     """
+    return _point(chi, mu, strain_rate, rho, c, math.tanh(_point_z(chi, mu, c)), math.exp(-1.0 / chi))
+
+
+@njit(inline="always")
+def _point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray, T: float, E: float):
+    """:func:`point` given T = tanh(z) and E = exp(-1/chi) of the cell."""
     eps0, tau, R0 = c[C_EPS0], c[C_TAU], c[C_R0]
     # T = tanh(eps0 mu / (eps_Z chi))                      (after simplified_meq)
-    z = eps0 * mu / (c[C_EPSZ] * chi)
-    T = math.tanh(z)
+    z = _point_z(chi, mu, c)
     dT_dz = 1.0 - T * T
     T_chi = -dT_dz * z / chi
     T_mu = dT_dz * eps0 / (c[C_EPSZ] * chi)
@@ -106,7 +117,6 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
     m_chi = 2.0 * T_chi / den - m * dden_dkT * kT_chi / den
     m_mu = 2.0 * T_mu / den - m * dden_dkT * kT_mu / den
     # gdot_pl = 2 eps0 Lambda R0 (T - m) / tau, Lambda = 2 exp(-1/chi) (gammadot, lambda_eq)
-    E = math.exp(-1.0 / chi)
     E_chi = E / (chi * chi)
     Tm = T - m
     Tm_chi = T_chi - m_chi
@@ -314,8 +324,12 @@ def jacobian(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, w: np
     mu = x[n]
     jac[:, :] = 0.0
     g_mu_tot = 0.0
+    # T and exp(-1/chi) of all cells first, so that these library calls run back to back
     for i in range(n):
-        gi, _, g_chi, g_mu, s_chi, s_mu = point(x[i], mu, strain_rate, rho, c)
+        w[1, i] = math.tanh(_point_z(x[i], mu, c))
+        w[2, i] = math.exp(-1.0 / x[i])
+    for i in range(n):
+        gi, _, g_chi, g_mu, s_chi, s_mu = _point(x[i], mu, strain_rate, rho, c, w[1, i], w[2, i])
         w[0, i] = gi
         w[1, i] = g_chi
         w[2, i] = g_mu
