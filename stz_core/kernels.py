@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from . import numba_cache
+from . import libm, numba_cache
 from .model import Model
 
 njit = numba_cache.njit
@@ -64,7 +64,13 @@ def exp_neg(a: float) -> float:
     next term is below 5e-22), which spares the library call in cells with little flow."""
     if a < 1e-5:
         return 1.0 - a * (1.0 - a * (0.5 - a / 6.0))
-    return math.exp(-a)
+    return libm.exp(-a)
+
+
+@njit(inline="always")
+def _point_z(chi: float, mu: float, c: np.ndarray) -> float:
+    """The argument of T of :func:`point`."""
+    return c[C_EPS0] * mu / (c[C_EPSZ] * chi)
 
 
 @njit
@@ -73,10 +79,15 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
 
     Returns (g, s, g_chi, g_mu, s_chi, s_mu); eqs. as in rheology.local_rates.
     """
+    return _point(chi, mu, strain_rate, rho, c, math.tanh(_point_z(chi, mu, c)), math.exp(-1.0 / chi))
+
+
+@njit(inline="always")
+def _point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray, T: float, E: float):
+    """:func:`point` given T = tanh(z) and E = exp(-1/chi) of the cell."""
     eps0, tau, R0 = c[C_EPS0], c[C_TAU], c[C_R0]
     # T = tanh(eps0 mu / (eps_Z chi))                      (after simplified_meq)
-    z = eps0 * mu / (c[C_EPSZ] * chi)
-    T = math.tanh(z)
+    z = _point_z(chi, mu, c)
     dT_dz = 1.0 - T * T
     T_chi = -dT_dz * z / chi
     T_mu = dT_dz * eps0 / (c[C_EPSZ] * chi)
@@ -106,7 +117,6 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
     m_chi = 2.0 * T_chi / den - m * dden_dkT * kT_chi / den
     m_mu = 2.0 * T_mu / den - m * dden_dkT * kT_mu / den
     # gdot_pl = 2 eps0 Lambda R0 (T - m) / tau, Lambda = 2 exp(-1/chi) (gammadot, lambda_eq)
-    E = math.exp(-1.0 / chi)
     E_chi = E / (chi * chi)
     Tm = T - m
     Tm_chi = T_chi - m_chi
@@ -158,7 +168,7 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
 
 @njit
 def derived(c: np.ndarray, strain_rate: float, rho: float):
-    """The per-call constants of :func:`cell` (divisions by constants done once)."""
+    """The per-call constants of :func:`local_rates` (divisions by constants done once)."""
     tau, R0 = c[C_TAU], c[C_R0]
     vib = rho > 0.0
     return (
@@ -170,28 +180,99 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
     )
 
 
+#: From here on tanh is 1 in double precision (2 / (exp(2|x|) + 1) is below half a unit
+#: of 1 from |x| = 19.06 on), as the library's tanh returns it.
+TANH_ONE = 19.1
+
+
 @njit(inline="always")
-def cell(chi: float, mu: float, d):
-    """(gdot_pl, local dchi/dt) of one cell without derivatives (the RHS path): the
-    formulas of :func:`point` with the constants of :func:`derived`."""
-    inv_chi = 1.0 / chi
-    T = math.tanh(d[0] * mu * inv_chi)  # T (after simplified_meq)
-    mu0 = d[1] - d[2] * chi if chi < d[3] else d[4]  # s0
-    k = mu / mu0
-    kT = k * T
-    r = d[5]
-    m = 2.0 * T / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
-    E = math.exp(-inv_chi)
-    Tm = T - m
-    g = d[6] * E * Tm  # gammadot
-    bracket = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
+def _tanh_lib(x: float) -> float:
+    """The library call from which :func:`_tanh_end` makes tanh(x): expm1(-2|x|) below
+    |x| = 1, as the C library's tanh (fdlibm's, glibc's) computes it there, and exp(2|x|)
+    from there on, where 1 - 2/(exp(2|x|) + 1) is as accurate as the library's
+    1 - 2/(expm1(2|x|) + 2) (both within 0.92 ulp of the exact tanh, tested) and exp
+    costs less than expm1; none from |x| = TANH_ONE on (or for nan), where the
+    result does not depend on it."""
+    a = abs(x)
+    if a < 1.0:
+        return math.expm1(-2.0 * a)
+    if a < TANH_ONE:
+        return libm.exp(2.0 * a)
+    return 0.0
+
+
+@njit(inline="always")
+def _tanh_end(x: float, t: float) -> float:
+    """tanh(x) from t = _tanh_lib(x), cut from the library call so that the calls of all
+    cells run back to back and these divisions vectorise."""
+    a = abs(x)
+    if a < 1.0:
+        z = -t / (t + 2.0)
+    elif a < TANH_ONE:
+        z = 1.0 - 2.0 / (t + 1.0)
+    elif a >= TANH_ONE:
+        z = 1.0
+    else:
+        return x  # nan
+    return math.copysign(z, x)
+
+
+@njit
+def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray, chidot: bool = True) -> None:
+    """gdot_pl into ``g`` and the local dchi/dt into ``src[:N]`` of every cell of the state
+    ``x``, without derivatives (the RHS path): the formulas of :func:`point` with the
+    constants of :func:`derived`; ``w`` is (3, N) scratch.  Without ``chidot`` only ``g``
+    is meant (``src`` is left partly done), for outputs.
+
+    The cells are taken in passes, each one operation of the formulas over all cells, so
+    that the library calls (exp, and exp or expm1 for tanh) of neighbouring cells overlap
+    instead of waiting for each other down one cell's chain, and the arithmetic between
+    them vectorises.
+    """
+    n = g.size
+    mu = x[n]
+    E, z, t = w[0], w[1], w[2]
+    for i in range(n):
+        a = 1.0 / x[i]
+        E[i] = a
+        z[i] = d[0] * mu * a  # argument of T (after simplified_meq)
+    for i in range(n):
+        E[i] = libm.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
+        t[i] = _tanh_lib(z[i])
+    for i in range(n):
+        chi = x[i]
+        T = _tanh_end(z[i], t[i])  # T = tanh(eps0 mu / (eps_Z chi)) (after simplified_meq)
+        mu0 = d[1] - d[2] * chi if chi < d[3] else d[4]  # s0
+        k = mu / mu0
+        kT = k * T
+        r = d[5]
+        m = 2.0 * T / (1.0 + kT + r + math.sqrt((1.0 - kT) ** 2 + r * (2.0 * (1.0 + kT) + r)))  # meq
+        Tm = T - m
+        Ei = E[i]
+        g[i] = d[6] * Ei * Tm  # gammadot
+        src[i] = d[7] * k * Tm * (1.0 - chi * d[8])  # Gamma (mechnoise) (1 - chi/chi_hat)
+        E[i] = d[11] * mu0 * Ei  # prefactor of the shear part of chidot, per second
+    if not chidot:
+        return
     if d[9] > 0.0:
-        bracket -= d[9] * tanh((d[10] * g) ** 2) * chi * d[8]  # xi chi / chi_hat
-    src = d[11] * mu0 * E * bracket  # chidot, shear part, per second
+        # xi = xi0 tanh((tau_fr gdot_pl)^2) (before chidot_final); tanh by its series
+        # u (1 - u^2/3) where that is exact to rounding (u < 1e-5, see :func:`tanh`)
+        for i in range(n):
+            u = (d[10] * g[i]) ** 2
+            z[i] = u
+            if u >= 1e-5:
+                t[i] = _tanh_lib(u)
+        for i in range(n):
+            u = z[i]
+            th = u * (1.0 - u * u / 3.0) if u < 1e-5 else _tanh_end(u, t[i])
+            src[i] = E[i] * (src[i] - d[9] * th * x[i] * d[8])  # xi chi / chi_hat; chidot, shear part
+    else:
+        for i in range(n):
+            src[i] = E[i] * src[i]  # chidot, shear part, per second
     if d[12] > 0.0:
-        q = d[15] * g if d[13] else d[14]
-        src += d[12] * (1.0 - exp_neg((q * q) * d[16]) * chi * d[17])  # vibration part
-    return g, src
+        for i in range(n):
+            q = d[15] * g[i] if d[13] else d[14]
+            src[i] += d[12] * (1.0 - exp_neg((q * q) * d[16]) * x[i] * d[17])  # vibration part
 
 
 @njit
@@ -211,21 +292,25 @@ def face_d(g: float, c: np.ndarray):
 def rhs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, g: np.ndarray, out: np.ndarray):
     """dx/dt into ``out``; ``g`` receives the cell plastic rates (model.rhs)."""
     n = g.size
-    mu = x[n]
+    w = np.empty((3, n))
+    local_rates(x, derived(c, strain_rate, rho), g, out, w)
     total = 0.0
-    d = derived(c, strain_rate, rho)
-    for i in range(n):
-        gi, si = cell(x[i], mu, d)
-        g[i] = gi
-        out[i] = si
-        total += gi
-    if c[C_D0A2] > 0.0:
+    if c[C_D0A2] > 0.0 and n > 1:
         inv_dy2 = 1.0 / (c[C_DY] * c[C_DY])
-        for i in range(n - 1):
-            D, _ = face_d(0.5 * (g[i] + g[i + 1]), c)
-            flux = D * (x[i + 1] - x[i]) * inv_dy2
-            out[i] += flux
-            out[i + 1] -= flux
+        flux = w[0]
+        for f in range(n - 1):
+            D, _ = face_d(0.5 * (g[f] + g[f + 1]), c)
+            flux[f] = D * (x[f + 1] - x[f]) * inv_dy2
+            total += g[f]
+        total += g[n - 1]
+        # flux f enters cell f with +, cell f + 1 with - (each cell: the face below first)
+        out[0] += flux[0]
+        for i in range(1, n - 1):
+            out[i] = out[i] - flux[i - 1] + flux[i]
+        out[n - 1] -= flux[n - 2]
+    else:
+        for i in range(n):
+            total += g[i]
     mean = total / n
     out[n] = c[C_GP] * (strain_rate - mean)  # eq. sdot / p
     out[n + 1] = mean
@@ -239,8 +324,12 @@ def jacobian(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, w: np
     mu = x[n]
     jac[:, :] = 0.0
     g_mu_tot = 0.0
+    # T and exp(-1/chi) of all cells first, so that these library calls run back to back
     for i in range(n):
-        gi, _, g_chi, g_mu, s_chi, s_mu = point(x[i], mu, strain_rate, rho, c)
+        w[1, i] = math.tanh(_point_z(x[i], mu, c))
+        w[2, i] = math.exp(-1.0 / x[i])
+    for i in range(n):
+        gi, _, g_chi, g_mu, s_chi, s_mu = _point(x[i], mu, strain_rate, rho, c, w[1, i], w[2, i])
         w[0, i] = gi
         w[1, i] = g_chi
         w[2, i] = g_mu
@@ -275,10 +364,12 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
     The tridiagonal block T is factored with partial pivoting (as LAPACK gttrf),
     then z = T^-1 u for the border column u and the Schur complement
     s = w - v.z, so each solve is two tridiagonal sweeps and a dot product.
-    lu rows: 0 dl, 1 1/d, 2 du, 3 du2, 4 z, 5 v (and ch in lu[5, N]), 6 s at [6, 0].
+    lu rows: 0 dl, 1 1/d, 2 du, 3 du2, 4 z, 5 v (and ch in lu[5, N]), 6 s at [6, 0] and
+    at [6, 1] 1 if rows were interchanged, else 0.
     """
     n = ipiv.size
     dl, d, du, du2 = lu[0], lu[1], lu[2], lu[3]
+    lu[6, 1] = 0.0
     for i in range(n):
         d[i] = 1.0 - ch * jac[1, i]
         du2[i] = 0.0
@@ -303,6 +394,7 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
                 du2[i] = du[i + 1]
                 du[i + 1] = -fact * du[i + 1]
             ipiv[i] = i + 1
+            lu[6, 1] = 1.0
     ipiv[n - 1] = n - 1
     for i in range(n):
         if d[i] == 0.0:
@@ -323,19 +415,38 @@ def factor(jac: np.ndarray, ch: float, lu: np.ndarray, ipiv: np.ndarray) -> bool
 
 @njit
 def _tri_solve(lu: np.ndarray, ipiv: np.ndarray, b: np.ndarray) -> None:
-    """Solve T b_new = b in place with the factors of :func:`factor` (LAPACK gttrs)."""
+    """Solve T b_new = b in place with the factors of :func:`factor` (LAPACK gttrs).
+
+    The entry each sweep carries to the next row is kept in a register rather than
+    read back from ``b``; without row interchanges (``lu[6, 1] == 0``, the usual case)
+    du2 is zero and its term is left out.  Same arithmetic as gttrs, to the last bit."""
     n = ipiv.size
     dl, d, du, du2 = lu[0], lu[1], lu[2], lu[3]
+    cur = b[0]
     for i in range(n - 1):
-        ip = ipiv[i]
-        temp = b[2 * i + 1 - ip] - dl[i] * b[ip]
-        b[i] = b[ip]
-        b[i + 1] = temp
-    b[n - 1] *= d[n - 1]
-    if n > 1:
-        b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) * d[n - 2]
-    for i in range(n - 3, -1, -1):
-        b[i] = (b[i] - du[i] * b[i + 1] - du2[i] * b[i + 2]) * d[i]
+        if ipiv[i] == i:
+            nxt = b[i + 1] - dl[i] * cur
+            b[i] = cur
+        else:
+            nxt = cur - dl[i] * b[i + 1]
+            b[i] = b[i + 1]
+        cur = nxt
+    b2 = cur * d[n - 1]
+    b[n - 1] = b2
+    if n < 2:
+        return
+    b1 = (b[n - 2] - du[n - 2] * b2) * d[n - 2]
+    b[n - 2] = b1
+    if lu[6, 1] == 0.0:
+        for i in range(n - 3, -1, -1):
+            b1 = (b[i] - du[i] * b1) * d[i]
+            b[i] = b1
+    else:
+        for i in range(n - 3, -1, -1):
+            b0 = (b[i] - du[i] * b1 - du2[i] * b2) * d[i]
+            b[i] = b0
+            b2 = b1
+            b1 = b0
 
 
 @njit
@@ -437,10 +548,9 @@ def outputs(xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray, c: np.ndar
             window: float, thickness: float, gpl: np.ndarray, loc: np.ndarray, bw: np.ndarray) -> None:
     """Plastic rates (K, N), localization fraction and band width (K) of K states."""
     n = y.size
+    src = np.empty(n)
+    w = np.empty((3, n))
     for k in range(xs.shape[0]):
-        mu = xs[k, n]
-        d = derived(c, strain_rate[k], rho[k])
-        for i in range(n):
-            gpl[k, i], _ = cell(xs[k, i], mu, d)
+        local_rates(xs[k], derived(c, strain_rate[k], rho[k]), gpl[k], src, w, False)
         loc[k] = localization_fraction(y, gpl[k], window, thickness)
         bw[k] = band_width(y, gpl[k])
