@@ -7,9 +7,11 @@ Usage:
   python benchmarks/bench_engine.py scan [--pair RTOL,ATOL ...]
   python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A] [--runs fig3|iv|all]
   python benchmarks/bench_engine.py calls [--n-cells N]
+  python benchmarks/bench_engine.py sensitivity [--preset P] [--run NAME ...]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
-r10-frictional-unvibrated, preset calibrated, 200 cells, init_amplitude 0.1,
-strain 7 (about 25 stress drops).
+r10-frictional-unvibrated, preset calibrated on a rigid machine
+(machine_stiffness 0), 200 cells, init_amplitude 0.1, strain 7 (about 25
+stress drops).
 """
 
 from __future__ import annotations
@@ -23,7 +25,11 @@ import numpy as np
 from stz_core.run import run
 from stz_core.scenarios import SCENARIOS, get
 
-STICK_SLIP = ("r10-frictional-unvibrated", "calibrated", {"init_amplitude": 0.1, "strain_end": 7.0})
+#: The stick-slip case of the engine's targets: the calibrated yield law on a rigid machine with
+#: init_amplitude 0.1 (the calibrated preset as it was when the case was fixed; today's preset,
+#: on its soft machine, has only about 5 drops at 10/s).
+STICK_SLIP = ("r10-frictional-unvibrated", "calibrated",
+              {"init_amplitude": 0.1, "machine_stiffness": 0.0, "strain_end": 7.0})
 FIG3 = [n for n in SCENARIOS if n.startswith("r")]
 IV = [n for n in SCENARIOS if n.startswith("iv-")]
 #: Run sets of the tight-tolerance comparison (option --runs) and their headings.
@@ -191,6 +197,33 @@ def calls(n_cells: int, repeats: int = 7) -> None:
     print()
 
 
+def sensitivity(preset: str, names: list[str]) -> None:
+    """How much a run moves under rounding-level changes of its input or a tighter tolerance
+    (compiled engine, reference at rtol 1e-10): the limit of any agreement between engines."""
+    from stz_core.registry import resolve
+
+    a0 = float(resolve(preset)["init_amplitude"])
+    cases = {"none (reference)": {}, "`rtol = 1e-12`": {"rtol": 1e-12, "atol": 1e-14},
+             "`init_amplitude` x (1 + 1e-12)": {"init_amplitude": a0 * (1 + 1e-12)},
+             "`init_amplitude` x (1 + 1e-9)": {"init_amplitude": a0 * (1 + 1e-9)}}
+    print(f"### Sensitivity (preset {preset}, compiled engine, reference rtol 1e-10, atol 1e-12)\n")
+    print("| run | change | max stress change / p | first strain with a change above 1e-6 p "
+          "| events after the first | final localization fraction |")
+    print("|---|---|---|---|---|---|")
+    for name in names:
+        sc = SCENARIOS[name]
+        ref = None
+        for label, over in cases.items():
+            p = sc.params(preset, {"rtol": 1e-10, "atol": 1e-12, **over})
+            r = run(p, sc.loading(p))
+            ref = r if ref is None else ref
+            d = np.abs(r["shear_stress"] - ref["shear_stress"]) / float(p["pressure"])
+            first = f"{ref['strain'][int(np.argmax(d > 1e-6))]:.2f}" if np.any(d > 1e-6) else "-"
+            print(f"| {name if r is ref else ''} | {label} | {d.max():.1e} | {first} "
+                  f"| {r.diagnostics.stick_slip_events} | {r['localization_fraction'][-1]:.2f} |")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -205,6 +238,9 @@ def main() -> None:
     c.add_argument("--atol", type=float, default=1e-12)
     c.add_argument("--runs", choices=tuple(RUN_SETS), default="all",
                    help="the Fig. 3 runs, the intermittent-vibration runs (iv-*) or both (default)")
+    e = sub.add_parser("sensitivity")
+    e.add_argument("--preset", default="calibrated")
+    e.add_argument("--run", action="append", default=None, help="scenario (repeatable)")
     d = sub.add_parser("calls")
     d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
@@ -215,6 +251,8 @@ def main() -> None:
         scan(pairs)  # type: ignore[arg-type]
     elif args.what == "calls":
         calls(args.n_cells)
+    elif args.what == "sensitivity":
+        sensitivity(args.preset, args.run or ["iv-high-medium", "iv-high-long"])
     else:
         fig3(args.preset, args.rtol, args.atol, args.runs)
 
