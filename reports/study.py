@@ -475,7 +475,8 @@ def robust_markdown(records: Sequence[dict[str, object]]) -> str:
              "`python -m reports.study robust`: the best confirmed points (of both diffusion forms) with "
              "every claim evaluated again with every run at 400 cells and at `rtol` 1e-9, as "
              "`reports/confirm.py` does for the preset. Step 1 of the selection rule counts the claims "
-             "that pass at all three settings.", "",
+             f"that pass at all three settings ({len(records)} points, "
+             f"{sum(float(r['wall_time_s']) for r in records) / 60:.0f} min on 2 worker processes).", "",
              "| point | passed at 200 cells | passed at all three | verdicts that change |",
              "|---|---|---|---|"]
     for r in records:
@@ -494,7 +495,9 @@ def diffusion_markdown(records: Sequence[dict[str, object]], grid: Sequence[dict
     lines = ["", "", "## The paper's diffusion form (stage `diffusion`)", "",
              "`python -m reports.study diffusion`: the quadratic form `d/dy(D0 a^2 tau gdot_pl^2 dchi/dy)` "
              "(the printed power of the plastic rate) at the confirmation grid with its convergence checks; "
-             "candidates of the selection rule with the confirmed points above.", ""]
+             "candidates of the selection rule with the confirmed points above"
+             + (f" ({len(records)} points, {sum(float(r['wall_time_s']) for r in records) / 60:.0f} min "  # type: ignore[arg-type]
+                "on 2 worker processes)" if records else "") + ".", ""]
     if records:
         lines += ["| a | G_eff/G | passed | headline passed | not passed |", "|---|---|---|---|---|"]
         for r in sorted(records, key=lambda r: (float(r["init_amplitude"]), -float(r["geff_ratio"]))):  # type: ignore[arg-type]
