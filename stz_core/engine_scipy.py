@@ -1,10 +1,17 @@
 """The reference engine: scipy's BDF on the numpy model, with the complex-step
-Jacobian factorised by SuperLU (registry option ``engine = scipy``)."""
+Jacobian factorised by SuperLU (registry option ``engine = scipy``).
+
+``scipy.integrate`` (about a quarter of a second to import, with the
+``scipy.optimize`` it pulls in) is imported at this engine's first
+integration, so that a process that only uses the compiled engine, an FMU
+host above all, does not pay for it at start-up.  It comes from the host's
+own environment, so importing it late is safe even after an FMU host has
+deleted the folder the FMU was extracted to.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import BDF
 from scipy.sparse import csc_matrix
 
 from . import model as mdl
@@ -32,6 +39,8 @@ class ScipyIntegrator:
         on_step: OnStep | None = None,
     ) -> Solution:
         """See :class:`stz_core.integrators.Integrator`."""
+        from scipy.integrate import BDF
+
         model = self.model
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
