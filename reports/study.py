@@ -42,8 +42,9 @@ amended once, before the confirmation of the second refinement, by a step 0
 3. then the smallest departures: the stiffest machine (largest G_eff), then
    the largest initial amplitude (closest to the printed 1).
 
-Run ``python -m reports.study screen``, ``confirm`` and ``diffusion``, then
-``python -m reports.study table``.
+Run ``python -m reports.study screen``, ``confirm``, ``diffusion`` and
+``robust`` (the best points of both diffusion forms at twice the grid and a
+tenth of the tolerance), then ``python -m reports.study table``.
 """
 
 from __future__ import annotations
