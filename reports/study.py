@@ -31,12 +31,15 @@ is one line of a JSON-lines file, written at once: an interrupted study
 resumes where it stopped (finished points are not redone), and every point
 writes a progress line with the elapsed and the estimated remaining time.
 
-The selection rule was fixed before the search (docs/calibration.md), and
-amended once, before the confirmation of the second refinement, by a step 0
-(the reason is in docs/calibration.md and at ``HEADLINE``):
+The selection rule was fixed before the search (docs/calibration.md) and
+amended twice, each time with its reason in docs/calibration.md: by step 0
+before the confirmation of the second refinement (see ``HEADLINE``), and, before
+choosing among both diffusion forms, by counting in step 1 only the claims that
+also hold at twice the grid and a tenth of the tolerance (stage ``robust``):
 
 0. most of the headline claims ``HEADLINE`` reproduced;
-1. then most claims reproduced at the confirmation grid (N/A counts as not);
+1. then most claims reproduced at the confirmation grid (N/A counts as not;
+   for the points of stage ``robust``, those that hold at all three settings);
 2. then fewest departures from the paper as printed (each of: yield law,
    machine spring, initial amplitude, diffusion form counts one);
 3. then the smallest departures: the stiffest machine (largest G_eff), then
@@ -64,7 +67,8 @@ from stz_core.registry import REGISTRY, resolve
 
 from . import claims
 from . import criteria as cr
-from .runs import DEFAULT_WORKERS, Resolution, full_resolution, gather
+from .confirm import variants
+from .runs import DEFAULT_WORKERS, Resolution, full_resolution, gather, run_jobs
 
 HERE = Path(__file__).parent
 STUDY_DIR = HERE / "study"
@@ -132,7 +136,7 @@ class Point:
     law: str
     amplitude: float
     ratio: float
-    diffusion: str = "linear"
+    diffusion: str = str(REGISTRY["diffusion_form"].default)
 
     @property
     def overrides(self) -> dict[str, object]:
@@ -151,7 +155,8 @@ class Point:
                 + int(self.diffusion != PRINTED_DIFFUSION))
 
 
-def point(law: str, amplitude: float, ratio: float, diffusion: str = "linear") -> Point:
+def point(law: str, amplitude: float, ratio: float,
+          diffusion: str = str(REGISTRY["diffusion_form"].default)) -> Point:
     """A study point with its canonical label."""
     label = f"{law} a={amplitude:g} Geff/G={ratio:g}"
     if diffusion != REGISTRY["diffusion_form"].default:
@@ -184,8 +189,6 @@ def diffusion_points() -> list[Point]:
 def grid_table(preset: str = "calibrated") -> list[dict[str, object]]:
     """Stick-slip events and final localization fraction of r10-frictional-unvibrated
     at the grids ``DIFFUSION_GRIDS``, for the preset with each diffusion form."""
-    from reports.runs import run_jobs
-
     forms = ("linear", "quadratic")
     jobs = [("r10-frictional-unvibrated", preset, {"diffusion_form": f, "n_cells": n})
             for f in forms for n in DIFFUSION_GRIDS]
@@ -224,11 +227,9 @@ def evaluate_robust(p: Point, record: Mapping[str, object], workers: int) -> dic
     """The point's claims again with every run at twice the grid and at a tenth of
     the default tolerance (as ``reports.confirm``); ``robust_passed`` counts the
     claims that pass at all three settings."""
-    from .confirm import variants
-
     t0 = time.perf_counter()
     words: dict[str, dict[str, str]] = {"base": dict(record["verdicts"])}  # type: ignore[arg-type]
-    for label, res, over in variants("calibrated")[1:]:
+    for label, res, over in variants("calibrated")[1:]:  # [0] is the record's own setting
         ev = gather([], res, workers=workers, extra={p.label: {"preset": "calibrated",
                                                               "overrides": {**p.overrides, **over}}},
                     convergence=False)[p.label]
