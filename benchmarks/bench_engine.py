@@ -8,6 +8,7 @@ Usage:
   python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A] [--runs fig3|iv|all]
   python benchmarks/bench_engine.py calls [--n-cells N]
   python benchmarks/bench_engine.py sensitivity [--preset P] [--run NAME ...]
+  python benchmarks/bench_engine.py versus --baseline DIR [--repeats K]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
 r10-frictional-unvibrated, preset calibrated on a rigid machine
 (machine_stiffness 0), 200 cells, init_amplitude 0.1, strain 7 (about 25
@@ -224,6 +225,81 @@ def sensitivity(preset: str, names: list[str]) -> None:
     print()
 
 
+#: What :func:`versus` times in each checkout (run in a subprocess with that checkout first on
+#: the path): the stick-slip run, the twelve Fig. 3 runs of the calibrated preset, and the
+#: right-hand side and Jacobian per call at 200 cells; one JSON line of wall times.
+_VERSUS = r"""
+import json, statistics, sys, time
+import numpy as np
+import stz_core
+from stz_core.run import run
+from stz_core.scenarios import SCENARIOS, get
+from stz_core import kernels, model as mdl
+from stz_core.registry import resolve
+name, preset, base = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+sc = get(name)
+p = sc.params(preset, base)
+run(sc.params(preset, {**base, "strain_end": 0.05}))  # load the compiled code
+t0 = time.perf_counter(); r = run(p, sc.loading(p)); stick = time.perf_counter() - t0
+t0 = time.perf_counter()
+for n in [n for n in SCENARIOS if n.startswith("r")]:
+    q = SCENARIOS[n].params("calibrated")
+    run(q, SCENARIOS[n].loading(q))
+fig3 = time.perf_counter() - t0
+q = resolve("calibrated", {"n_cells": 200, "rho": 5e-4})
+m = mdl.Model.from_params(q)
+x = mdl.initial_state(m, q); x[m.n] = 0.55
+c = kernels.constants_array(m)
+g, out = np.empty(m.n), np.empty(m.size)
+jac, w = np.empty((6, m.n + 1)), np.empty((4, m.n))
+def per_call(f):
+    f(); ts = []
+    for _ in range(7):
+        t = time.perf_counter()
+        for _ in range(500):
+            f()
+        ts.append((time.perf_counter() - t) / 500 * 1e6)
+    return statistics.median(ts)
+rhs = per_call(lambda: kernels.rhs(x, 100.0, 5e-4, c, g, out))
+jacobian = per_call(lambda: kernels.jacobian(x, 100.0, 5e-4, c, w, jac))
+print(json.dumps({"stick": stick, "fig3": fig3, "rhs": rhs, "jac": jacobian, "steps": r.counters.nsteps,
+                  "drops": r.diagnostics.n_drops, "where": stz_core.__file__}))
+"""
+
+
+def versus(baseline: str, repeats: int) -> None:
+    """This checkout's compiled engine against another checkout's (``baseline``, e.g. an
+    export of the previous commit), side by side: each repeat runs both, alternating, in
+    fresh processes (compiled code loaded from the cache before timing)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent.parent)
+    name, preset, base = STICK_SLIP
+    res: dict[str, list[dict]] = {"baseline": [], "this": []}
+    for _ in range(repeats):
+        for label, root in (("baseline", baseline), ("this", here)):
+            env = {**os.environ, "PYTHONPATH": root}
+            out = subprocess.run([sys.executable, "-c", _VERSUS, name, preset, json.dumps(base)], env=env,
+                                 capture_output=True, text=True, check=True, cwd=root)
+            res[label].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    med = {k: {f: statistics.median(d[f] for d in v) for f in ("stick", "fig3", "rhs", "jac")}
+           for k, v in res.items()}
+    print(f"### Compiled engine, this code against {baseline}, medians of {repeats} (alternating)\n")
+    print("| quantity | baseline | this | this / baseline |\n|---|---|---|---|")
+    for f, label, unit in (("stick", "stick-slip run", "s"), ("fig3", "twelve Fig. 3 runs (calibrated)", "s"),
+                           ("rhs", "right-hand side per call, 200 cells", "us"),
+                           ("jac", "Jacobian per call, 200 cells", "us")):
+        a, b = med["baseline"][f], med["this"][f]
+        print(f"| {label} ({unit}) | {a:.4g} | {b:.4g} | {b / a:.3f} |")
+    sb, st = res["baseline"][0], res["this"][0]
+    print(f"\nstick-slip run: {sb['steps']} and {st['steps']} steps, "
+          f"{sb['drops']} and {st['drops']} stress drops\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -241,6 +317,9 @@ def main() -> None:
     e = sub.add_parser("sensitivity")
     e.add_argument("--preset", default="calibrated")
     e.add_argument("--run", action="append", default=None, help="scenario (repeatable)")
+    v = sub.add_parser("versus")
+    v.add_argument("--baseline", required=True, help="another checkout of the project (its root folder)")
+    v.add_argument("--repeats", type=int, default=5)
     d = sub.add_parser("calls")
     d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
@@ -251,6 +330,8 @@ def main() -> None:
         scan(pairs)  # type: ignore[arg-type]
     elif args.what == "calls":
         calls(args.n_cells)
+    elif args.what == "versus":
+        versus(args.baseline, args.repeats)
     elif args.what == "sensitivity":
         sensitivity(args.preset, args.run or ["iv-high-medium", "iv-high-long"])
     else:

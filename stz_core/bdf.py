@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from . import kernels, numba_cache
+from . import detmath, kernels, numba_cache
 
 njit = numba_cache.njit
 
@@ -130,7 +130,7 @@ def init(x0, t0, t_bound, first_step, rtol, atol, inputs, c, D, fs, iv, jac, w, 
     fs[F_TBOUND] = t_bound
     fs[F_RTOL] = rtol
     fs[F_ATOL] = atol
-    fs[F_NEWTON_TOL] = max(10.0 * EPS / rtol, min(0.03, rtol**0.5))
+    fs[F_NEWTON_TOL] = max(10.0 * EPS / rtol, min(0.03, math.sqrt(rtol)))
     fs[F_G0], fs[F_GS], fs[F_TG], fs[F_R0], fs[F_RS] = inputs[0], inputs[1], inputs[2], inputs[3], inputs[4]
     iv[:] = 0
     f0 = np.empty(n3)
@@ -157,7 +157,7 @@ def init(x0, t0, t_bound, first_step, rtol, atol, inputs, c, D, fs, iv, jac, w, 
         if d1 <= 1e-15 and d2 <= 1e-15:
             h1 = max(1e-6, h0 * 1e-3)
         else:
-            h1 = (0.01 / max(d1, d2)) ** 0.5
+            h1 = math.sqrt(0.01 / max(d1, d2))
         h_abs = min(100.0 * h0, h1, interval)
     fs[F_H] = h_abs
     _jac(fs, iv, x0, t0, c, w, jac)
@@ -317,7 +317,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                 sq += q * q
             error_norm = math.sqrt(sq / n3)
             if error_norm > 1.0:
-                factor = max(MIN_FACTOR, safety * error_norm ** (-1.0 / (order + 1)))
+                factor = max(MIN_FACTOR, safety * detmath.powr(error_norm, -1.0 / (order + 1)))
                 h_abs *= factor
                 change_D(D, order, factor, work)
                 iv[I_NEQ] = 0
@@ -350,9 +350,9 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                 e_p = _norm(err, scale)
             else:
                 e_p = np.inf
-            f_m = e_m ** (-1.0 / order) if e_m > 0.0 else np.inf
-            f_0 = error_norm ** (-1.0 / (order + 1)) if error_norm > 0.0 else np.inf
-            f_p = e_p ** (-1.0 / (order + 2)) if e_p > 0.0 else np.inf
+            f_m = detmath.powr(e_m, -1.0 / order) if e_m > 0.0 else np.inf
+            f_0 = detmath.powr(error_norm, -1.0 / (order + 1)) if error_norm > 0.0 else np.inf
+            f_p = detmath.powr(e_p, -1.0 / (order + 2)) if e_p > 0.0 else np.inf
             # np.argmax picks the first maximum
             best, delta = f_m, -1
             if f_0 > best:

@@ -6,7 +6,9 @@ Every formula here is the one of :mod:`stz_core.rheology` (same paper labels),
 written for one cell with the chain rule beside it; a test compares both
 pointwise over random states, and the analytic Jacobian against the complex
 step of the numpy reference.  Requires numba; :mod:`stz_core.engines` falls back
-to the scipy engine without it.
+to the scipy engine without it.  exp, expm1 and tanh are those of
+:mod:`stz_core.detmath`, never the C library's, so that the results are the
+same bits on every x86-64 machine (docs/model.md, "Reproducibility").
 
 Constants travel as one float array ``c`` indexed by the ``C_*`` names.
 Jacobian layout, ``jac`` of shape (6, N + 1), for cell i:
@@ -22,7 +24,7 @@ import math
 
 import numpy as np
 
-from . import libm, numba_cache
+from . import detmath, numba_cache
 from .model import Model
 
 njit = numba_cache.njit
@@ -55,7 +57,7 @@ def tanh(u: float) -> float:
     next term is below 2e-21 u), which spares the library call in cells far below yield."""
     if abs(u) < 1e-5:
         return u * (1.0 - u * u / 3.0)
-    return math.tanh(u)
+    return detmath.tanh(u)
 
 
 @njit(inline="always")
@@ -64,7 +66,7 @@ def exp_neg(a: float) -> float:
     next term is below 5e-22), which spares the library call in cells with little flow."""
     if a < 1e-5:
         return 1.0 - a * (1.0 - a * (0.5 - a / 6.0))
-    return libm.exp(-a)
+    return detmath.exp(-a)
 
 
 @njit(inline="always")
@@ -79,7 +81,7 @@ def point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray):
 
     Returns (g, s, g_chi, g_mu, s_chi, s_mu); eqs. as in rheology.local_rates.
     """
-    return _point(chi, mu, strain_rate, rho, c, math.tanh(_point_z(chi, mu, c)), math.exp(-1.0 / chi))
+    return _point(chi, mu, strain_rate, rho, c, detmath.tanh(_point_z(chi, mu, c)), detmath.exp(-1.0 / chi))
 
 
 @njit(inline="always")
@@ -180,34 +182,31 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
     )
 
 
-#: From here on tanh is 1 in double precision (2 / (exp(2|x|) + 1) is below half a unit
-#: of 1 from |x| = 19.06 on), as the library's tanh returns it.
-TANH_ONE = 19.1
+#: From here on tanh is 1 in double precision (:data:`stz_core.detmath.TANH_ONE`).
+TANH_ONE = detmath.TANH_ONE
 
 
 @njit(inline="always")
 def _tanh_lib(x: float) -> float:
-    """The library call from which :func:`_tanh_end` makes tanh(x): expm1(-2|x|) below
-    |x| = 1, as the C library's tanh (fdlibm's, glibc's) computes it there, and exp(2|x|)
-    from there on, where 1 - 2/(exp(2|x|) + 1) is as accurate as the library's
-    1 - 2/(expm1(2|x|) + 2) (both within 0.92 ulp of the exact tanh, tested) and exp
-    costs less than expm1; none from |x| = TANH_ONE on (or for nan), where the
-    result does not depend on it."""
+    """The call from which :func:`_tanh_end` makes tanh(x), as :func:`stz_core.detmath.tanh`
+    computes it: expm1(2|x|) below |x| = 1, exp(2|x|) from there on; none from |x| =
+    TANH_ONE on (or for nan), where the result does not depend on it."""
     a = abs(x)
     if a < 1.0:
-        return math.expm1(-2.0 * a)
+        return detmath.expm1(2.0 * a)
     if a < TANH_ONE:
-        return libm.exp(2.0 * a)
+        return detmath.exp(2.0 * a)
     return 0.0
 
 
 @njit(inline="always")
 def _tanh_end(x: float, t: float) -> float:
-    """tanh(x) from t = _tanh_lib(x), cut from the library call so that the calls of all
-    cells run back to back and these divisions vectorise."""
+    """tanh(x) from t = _tanh_lib(x), cut from the exp or expm1 so that those of all cells
+    run back to back and these divisions vectorise; the same bits as
+    :func:`stz_core.detmath.tanh` (tested)."""
     a = abs(x)
     if a < 1.0:
-        z = -t / (t + 2.0)
+        z = detmath.tanh_from_expm1(t)
     elif a < TANH_ONE:
         z = 1.0 - 2.0 / (t + 1.0)
     elif a >= TANH_ONE:
@@ -237,7 +236,7 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
         E[i] = a
         z[i] = d[0] * mu * a  # argument of T (after simplified_meq)
     for i in range(n):
-        E[i] = libm.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
+        E[i] = detmath.exp(-E[i])  # exp(-1/chi) of Lambda (lambda_eq)
         t[i] = _tanh_lib(z[i])
     for i in range(n):
         chi = x[i]
@@ -324,10 +323,10 @@ def jacobian(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, w: np
     mu = x[n]
     jac[:, :] = 0.0
     g_mu_tot = 0.0
-    # T and exp(-1/chi) of all cells first, so that these library calls run back to back
+    # T and exp(-1/chi) of all cells first, so that these calls run back to back
     for i in range(n):
-        w[1, i] = math.tanh(_point_z(x[i], mu, c))
-        w[2, i] = math.exp(-1.0 / x[i])
+        w[1, i] = detmath.tanh(_point_z(x[i], mu, c))
+        w[2, i] = detmath.exp(-1.0 / x[i])
     for i in range(n):
         gi, _, g_chi, g_mu, s_chi, s_mu = _point(x[i], mu, strain_rate, rho, c, w[1, i], w[2, i])
         w[0, i] = gi

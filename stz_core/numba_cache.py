@@ -26,7 +26,7 @@ import numba
 from numba.core import caching
 
 #: The modules whose functions are compiled, relative to this package.
-COMPILED_MODULES = ("kernels.py", "bdf.py", "libm.py", "numba_cache.py")
+COMPILED_MODULES = ("kernels.py", "bdf.py", "detmath.py", "numba_cache.py")
 
 _HERE = Path(__file__).resolve().parent
 

@@ -11,7 +11,6 @@ solve must equal a dense solve.
 from __future__ import annotations
 
 import math
-from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
@@ -138,61 +137,20 @@ def test_output_diagnostics_equal_the_reference():
     assert kernels.band_width(y, g) == pytest.approx(diagnostics.band_width(y, g), rel=1e-12)
 
 
-def _exact_tanh(x: float) -> Decimal:
-    """tanh(x) to 80 digits (independent of any floating-point library)."""
-    with localcontext() as ctx:
-        ctx.prec = 80
-        e = (Decimal(2) * Decimal(x)).exp()
-        return (e - 1) / (e + 1)
+def test_tanh_of_the_right_hand_side_is_detmaths():
+    """The right-hand side's tanh, taken in two passes (the exp or expm1 of every cell, then
+    the divisions), is :func:`stz_core.detmath.tanh` to the last bit, signed zeros,
+    infinities and nan included (its accuracy is tested in test_engine_detmath.py)."""
+    from stz_core import detmath
 
-
-def test_tanh_of_the_right_hand_side_is_exact_to_rounding():
-    """The right-hand side's tanh (a library call, then a division): from |x| = 1 on, where it
-    takes exp, within one unit in the last place of the exact value; below, where it takes
-    expm1 as the C library's tanh does, within two (glibc's stated bound for its tanh);
-    everywhere within one unit of the C library's tanh (Python's math.tanh); signed zeros,
-    infinities and nan as tanh has them."""
     rng = np.random.default_rng(3)
     xs = np.concatenate([
         rng.uniform(-30.0, 30.0, 800), rng.uniform(-2.5, 2.5, 800), 10.0 ** rng.uniform(-30, 0.5, 400),
         -(10.0 ** rng.uniform(-30, 0.5, 400)),
-        [0.0, -0.0, 1.0, -1.0, 19.0616, 19.1, -19.1, 22.0, -22.0, 300.0, -300.0],
+        [0.0, -0.0, 1.0, -1.0, 19.0616, 19.1, -19.1, 22.0, -22.0, 300.0, -300.0, math.inf, -math.inf],
         np.nextafter([1.0, 19.1], 0.0),
     ])
     got = np.array([kernels._tanh_end(x, kernels._tanh_lib(x)) for x in xs])
-    exact = [_exact_tanh(x) for x in xs]
-    ulps = np.array([float(abs(Decimal(v) - e)) for v, e in zip(got, exact, strict=True)])
-    ulps /= np.spacing(np.abs(np.array([float(e) for e in exact])))
-    big = np.abs(xs) >= 1.0
-    assert ulps[big].max() < 1.0
-    assert ulps.max() <= 2.0
-    lib = np.array([math.tanh(x) for x in xs])
-    assert np.all(np.abs(got - lib) <= np.spacing(np.abs(lib)))
-    assert np.array_equal(np.signbit(got), np.signbit(xs))
-    for x in (math.inf, -math.inf):
-        assert kernels._tanh_end(x, kernels._tanh_lib(x)) == math.tanh(x)
+    ref = np.array([detmath.tanh(float(x)) for x in xs])
+    assert np.array_equal(got.view(np.int64), ref.view(np.int64))
     assert math.isnan(kernels._tanh_end(math.nan, kernels._tanh_lib(math.nan)))
-
-
-def test_library_exp_of_compiled_code_is_numbas_math_exp():
-    """:func:`stz_core.libm.exp` (the C library's exp called directly) against numba's
-    math.exp, to the last bit, over the whole range (overflow, underflow, inf, nan)."""
-    from numba import njit
-
-    from stz_core import libm
-
-    @njit
-    def both(xs, a, b):
-        for i in range(xs.size):
-            a[i] = libm.exp(xs[i])
-            b[i] = math.exp(xs[i])
-
-    rng = np.random.default_rng(8)
-    xs = np.concatenate([
-        rng.uniform(-750.0, 715.0, 20000), rng.uniform(-40.0, 40.0, 20000), rng.normal(0.0, 1e-8, 1000),
-        [0.0, -0.0, 709.78, 709.79, -745.1, -745.2, np.inf, -np.inf, np.nan],
-    ])
-    a, b = np.empty_like(xs), np.empty_like(xs)
-    both(xs, a, b)
-    assert np.array_equal(a, b, equal_nan=True)
-    assert libm.SOURCE in ("C library", "numba")
