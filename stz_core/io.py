@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import os
 import platform
 import tempfile
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, results
-from .registry import REGISTRY
+from .registry import DEFAULT_PRESET, REGISTRY
 from .run import SERIES, RunResult
 
 #: Units of the time-series columns (SI).
@@ -29,14 +30,46 @@ SERIES_UNITS = {
 }
 
 
-def write_json(path: Path, data: object) -> None:
-    """Write JSON through a uniquely named temporary file and rename (atomic on
-    POSIX, safe for concurrent writers of the same path)."""
+def finite_or_none(data: object) -> object:
+    """A copy of ``data`` (nested dicts, lists, tuples, numpy scalars and arrays)
+    with every non-finite number (NaN, +-Infinity) replaced by None.
+
+    Strict JSON has no NaN or Infinity: Python's ``json`` writes them as bare
+    ``NaN``/``Infinity``, which ``JSON.parse`` and other strict readers refuse.  A
+    value that is undefined (e.g. ``recurrence_strain`` of a run with fewer than
+    two stick-slip events) is therefore written as ``null``."""
+    if isinstance(data, bool) or data is None or isinstance(data, str | int):
+        return data
+    if isinstance(data, float | np.floating):
+        return float(data) if math.isfinite(data) else None
+    if isinstance(data, np.integer):
+        return int(data)
+    if isinstance(data, np.ndarray):
+        return finite_or_none(data.tolist())
+    if isinstance(data, Mapping):
+        return {k: finite_or_none(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [finite_or_none(v) for v in data]
+    return data
+
+
+def json_text(data: object, *, indent: int | None = 2) -> str:
+    """``data`` as strict JSON text (no NaN or Infinity: they become ``null``, see
+    :func:`finite_or_none`); ``indent=None`` gives one line (for JSON-lines files).
+    Every JSON file the project writes goes through this function."""
+    return json.dumps(finite_or_none(data), indent=indent, allow_nan=False)
+
+
+def write_json(path: Path, data: object, *, indent: int | None = 2) -> None:
+    """Write ``data`` as strict JSON (:func:`json_text`) through a uniquely named
+    temporary file and rename (atomic on POSIX, safe for concurrent writers of
+    the same path)."""
     path = Path(path)
+    text = json_text(data, indent=indent) + "\n"
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w") as f:
-            f.write(json.dumps(data, indent=2, sort_keys=False, allow_nan=True) + "\n")
+            f.write(text)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -58,11 +91,18 @@ def parameter_record(params: Mapping[str, object]) -> dict[str, dict[str, object
     return {k: {"value": params[k], "unit": REGISTRY[k].unit} for k in REGISTRY}
 
 
+def preset_name(preset: str | None) -> str:
+    """The name of the preset a run used: ``preset``, or the registry's default
+    preset when none was given (a record never says ``null`` for "the default")."""
+    return DEFAULT_PRESET if preset is None else preset
+
+
 def summary(result: RunResult, *, scenario: str | None, preset: str | None) -> dict[str, object]:
-    """The run's summary record: parameters, versions, timings, diagnostics."""
+    """The run's summary record: parameters, versions, timings, diagnostics.
+    ``preset`` None (the default preset) is recorded by its name."""
     return {
         "scenario": scenario,
-        "preset": preset,
+        "preset": preset_name(preset),
         "code_version": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,

@@ -23,7 +23,7 @@ import numpy as np
 import xarray as xr
 
 from . import __version__
-from .io import SERIES_UNITS
+from .io import SERIES_UNITS, preset_name
 from .registry import REGISTRY
 from .results import RUN_NETCDF
 from .run import SERIES, RunResult
@@ -102,7 +102,7 @@ def run_dataset(
         "source": f"stz-gouge {__version__}",
         "references": "K. R. Kothari and A. E. Elbanna, Phys. Rev. E 95, 022901 (2017)",
         "scenario": scenario or "",
-        "preset": preset or "",
+        "preset": preset_name(preset),
     }
     for name, p in REGISTRY.items():
         attrs[f"param_{name}"] = _attr_value(result.params[name])

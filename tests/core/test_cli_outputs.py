@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import json
 import os
 import signal
 import subprocess
@@ -13,6 +14,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stz_core.cli import main
@@ -257,3 +259,60 @@ def test_sigterm_during_a_sweep_leaves_no_partial_folder(tmp_path):
         proc.wait()
     assert list(tmp_path.iterdir()) == []
     assert proc.returncode == 128 + signal.SIGTERM, rest
+
+
+# -- strict JSON ---------------------------------------------------------------------------------------------
+
+
+def _strict(text: str) -> object:
+    """Parse as strict JSON: a bare NaN, Infinity or -Infinity is an error (as in ``JSON.parse``)."""
+    def refuse(name: str) -> object:
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def _json_files(folder: Path) -> list[Path]:
+    return sorted(folder.rglob("*.json"))
+
+
+def test_every_json_file_of_run_sweep_and_steady_is_strict(tmp_path, capsys):
+    """A frictionless run has no stick-slip events, so its recurrence strain is
+    undefined: written as null, never as a bare NaN."""
+    run_out, sweep_out, steady_out = tmp_path / "run", tmp_path / "sweep", tmp_path / "steady"
+    assert main(["run", "r10-frictionless-unvibrated", *TINY, "--out", str(run_out)]) == 0
+    assert main(["sweep", *SWEEP, "--out", str(sweep_out)]) == 0
+    assert main(["steady", "--rates", "1,100", "--out", str(steady_out)]) == 0
+    files = [*_json_files(run_out), *_json_files(sweep_out), *_json_files(steady_out)]
+    names = {f.name for f in files}
+    assert {"summary.json", "stz-result.json"} <= names
+    assert len([f for f in files if f.name == "summary.json"]) == 3  # the run and two sweep points
+    for f in files:
+        _strict(f.read_text())
+    summary = _strict((run_out / "summary.json").read_text())
+    assert summary["diagnostics"]["stick_slip_events"] == 0
+    assert summary["diagnostics"]["recurrence_strain"] is None
+
+
+def test_strict_json_writer_replaces_every_non_finite_number(tmp_path):
+    from stz_core.io import json_text, write_json
+
+    data = {"a": float("nan"), "b": [1.0, float("inf"), -float("inf")], "c": np.float64("nan"),
+            "d": np.array([0.5, np.nan]), "e": (np.int64(3), True, None, "NaN")}
+    write_json(tmp_path / "x.json", data)
+    got = _strict((tmp_path / "x.json").read_text())
+    assert got == {"a": None, "b": [1.0, None, None], "c": None, "d": [0.5, None],
+                   "e": [3, True, None, "NaN"]}
+    assert "\n" not in json_text(data, indent=None)
+    assert _strict(json_text(data, indent=None)) == got
+
+
+@pytest.mark.parametrize("preset", [None, "table1", "calibrated"])
+def test_the_summary_names_the_preset_also_the_default(tmp_path, preset):
+    from stz_core.registry import DEFAULT_PRESET
+
+    out = tmp_path / "run"
+    extra = [] if preset is None else ["--preset", preset]
+    assert main(["run", "r100-frictional-unvibrated", *TINY, *extra, "--out", str(out)]) == 0
+    summary = _strict((out / "summary.json").read_text())
+    assert summary["preset"] == (preset or DEFAULT_PRESET) == (preset or "table1")
