@@ -184,15 +184,17 @@ def cmd_steady(args: argparse.Namespace) -> int:
     """Steady states of the four cases; writes steady.csv and steady.png."""
     from .io import write_steady
     from .results import STEADY, check_output
-    from .steady import as_rows, steady_curves, steady_params
+    from .steady import as_rows, describe_missing, missing_states, steady_curves, steady_params
 
     params = steady_params(args.preset, parse_assignments(args.sets))
     rates = parse_rates(args.rates)
     check_output(args.out, STEADY)
     states = steady_curves(params, rates)
     rows = as_rows(states)
-    write_steady(rows, args.out, f"p = {float(params['pressure']) / 1e6:g} MPa")
-    print(f"{len(rows)} steady states at {rates.size} rates -> {args.out}")
+    missing = missing_states(states, rates)
+    write_steady(rows, args.out, f"p = {float(params['pressure']) / 1e6:g} MPa", missing=missing)
+    print(f"{len(rows)} steady states at {rates.size} rates; {describe_missing(missing, states)} "
+          f"-> {args.out}")
     return 0
 
 

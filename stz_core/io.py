@@ -164,7 +164,22 @@ def write_run(
 
 
 #: Columns of steady.csv.
-STEADY_COLUMNS = ("case", "strain_rate", "chi", "mu")
+STEADY_COLUMNS = ("case", "strain_rate", "chi", "mu", "status")
+#: ``status`` of a row of steady.csv: a steady state, or a rate at which the
+#: case has none (``chi`` and ``mu`` are then empty).
+STEADY_FOUND, STEADY_NONE = "steady", "no-steady-state"
+
+
+def _steady_table(
+    rows: Sequence[Mapping[str, object]], missing: Sequence[tuple[str, float]]
+) -> list[list[object]]:
+    """The rows of steady.csv: the states and the missing (case, rate) pairs,
+    each case's rows in the order of the rates (a stable sort keeps the roots
+    of one rate in the order given)."""
+    table = [[r["case"], r["strain_rate"], r["chi"], r["mu"], STEADY_FOUND] for r in rows]
+    table += [[case, float(rate), "", "", STEADY_NONE] for case, rate in missing]
+    cases = list(dict.fromkeys(str(t[0]) for t in table))
+    return sorted(table, key=lambda t: (cases.index(str(t[0])), float(t[1])))  # type: ignore[arg-type]
 
 
 def write_steady(
@@ -172,25 +187,42 @@ def write_steady(
     out_dir: Path,
     title: str,
     *,
+    missing: Sequence[tuple[str, float]] = (),
     figure_formats: Sequence[str] = ("png",),
     keep_existing: bool = False,
 ) -> Path:
     """Write the steady-state folder ``out_dir``: steady.csv and its figure.
+    ``rows`` are the steady states (:func:`stz_core.steady.as_rows`), ``missing``
+    the (case, rate) pairs without one (:func:`stz_core.steady.missing_states`):
+    each gets a row of status :data:`STEADY_NONE` and a mark in the figure.
     With ``keep_existing`` a finished steady folder already there is kept (an
     identical request wrote it)."""
     from .plotting import steady_figure
 
     with results.result_folder(Path(out_dir), results.STEADY, keep_existing=keep_existing) as tmp:
-        write_csv(tmp / results.STEADY_TABLE, STEADY_COLUMNS, [[r[c] for c in STEADY_COLUMNS] for r in rows])
+        write_csv(tmp / results.STEADY_TABLE, STEADY_COLUMNS, _steady_table(rows, missing))
         for fmt in figure_formats:
-            steady_figure(tmp / f"{results.STEADY_FIGURE}.{fmt}", rows, title)
+            marks = {"missing": missing} if missing else {}  # figures without marks: the older call
+            steady_figure(tmp / f"{results.STEADY_FIGURE}.{fmt}", rows, title, **marks)
     return Path(out_dir)
 
 
-def read_steady(out_dir: Path) -> list[dict[str, object]]:
-    """The rows of a steady folder's steady.csv (floats exactly as written)."""
+def _steady_rows(out_dir: Path) -> list[dict[str, str]]:
     with open(Path(out_dir) / results.STEADY_TABLE, newline="") as f:
-        return [
-            {"case": r["case"], **{c: float(r[c]) for c in STEADY_COLUMNS[1:]}}
-            for r in csv.DictReader(f)
-        ]
+        return list(csv.DictReader(f))
+
+
+def read_steady(out_dir: Path) -> list[dict[str, object]]:
+    """The steady states of a steady folder's steady.csv (floats exactly as
+    written; rows without a steady state are left out, see :func:`read_missing`)."""
+    return [
+        {"case": r["case"], **{c: float(r[c]) for c in ("strain_rate", "chi", "mu")}}
+        for r in _steady_rows(out_dir)
+        if r.get("status", STEADY_FOUND) == STEADY_FOUND
+    ]
+
+
+def read_missing(out_dir: Path) -> list[tuple[str, float]]:
+    """The (case, rate) pairs of a steady folder's steady.csv without a steady state."""
+    return [(r["case"], float(r["strain_rate"])) for r in _steady_rows(out_dir)
+            if r.get("status") == STEADY_NONE]

@@ -108,8 +108,15 @@ def run_figures(
     return paths
 
 
-def steady_figure(path: Path, rows: Sequence[dict[str, object]], title: str = "") -> None:
-    """chi_ss and mu_ss against strain rate, one colour per case (Fig. 2)."""
+def steady_figure(
+    path: Path,
+    rows: Sequence[dict[str, object]],
+    title: str = "",
+    missing: Sequence[tuple[str, float]] = (),
+) -> None:
+    """chi_ss and mu_ss against strain rate, one colour per case (Fig. 2);
+    ``missing`` (case, rate) pairs without a steady state are marked by a cross
+    in the case's colour at the foot of each panel, one row per case."""
     fig = new_figure(5.0, 5.5)
     ax_chi, ax_mu = fig.subplots(2, 1, sharex=True)
     for case, colour in CASE_COLOURS.items():
@@ -119,6 +126,13 @@ def steady_figure(path: Path, rows: Sequence[dict[str, object]], title: str = ""
         g = np.array([float(r["strain_rate"]) for r in pts])  # type: ignore[arg-type]
         ax_chi.semilogx(g, [r["chi"] for r in pts], ".", ms=3, color=colour, label=case)
         ax_mu.semilogx(g, [r["mu"] for r in pts], ".", ms=3, color=colour, label=case)
+    for i, (case, colour) in enumerate(CASE_COLOURS.items()):
+        g = [r for c, r in missing if c == case]
+        for ax in (ax_chi, ax_mu) if g else ():
+            ax.semilogx(g, [0.03 + 0.04 * i] * len(g), "x", ms=4, color=colour,
+                        transform=ax.get_xaxis_transform())
+    if missing:
+        ax_chi.plot([], [], "x", ms=4, color="k", label="no steady state (one row per case)")
     ax_chi.set_ylabel("steady compactivity chi_ss")
     ax_mu.set_ylabel("steady stress ratio mu_ss")
     ax_mu.set_xlabel("strain rate (1/s)")

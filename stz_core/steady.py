@@ -150,6 +150,37 @@ def as_rows(states: Sequence[SteadyState]) -> list[dict[str, object]]:
     return [dataclasses.asdict(s) for s in states]
 
 
+def missing_states(
+    states: Sequence[SteadyState], rates: Sequence[float], cases: Sequence[str] = CASES
+) -> list[tuple[str, float]]:
+    """The (case, rate) pairs of ``cases`` x ``rates`` at which ``states`` hold no
+    steady state, in the order of ``cases`` then ``rates``.
+
+    At high rates a uniform layer has none: the plastic rate of eq. gammadot is
+    bounded at a given chi (the flipping rate saturates), so above a rate no
+    stress carries the imposed rate and no chi balances the source."""
+    found = {(s.case, s.strain_rate) for s in states}
+    return [(c, float(r)) for c in cases for r in rates if (c, float(r)) not in found]
+
+
+def describe_missing(missing: Sequence[tuple[str, float]], states: Sequence[SteadyState]) -> str:
+    """One phrase for the CLI: how many rates lack a steady state in some case,
+    and where ("above R /s" when all lie above every rate that has one)."""
+    rates = sorted({r for _, r in missing})
+    if not rates:
+        return "every rate has a steady state"
+    n = len(rates)
+    head = f"{n} rate{'s' if n > 1 else ''} without a steady state"
+    cases = sorted({c for c, _ in missing}, key=lambda c: CASES.index(c) if c in CASES else len(CASES))
+    if len(cases) < len(CASES):
+        head += f" in {', '.join(cases)}"
+    found = [s.strain_rate for s in states]
+    if found and rates[0] > max(found):
+        return f"{head} (above {max(found):.3g} /s)"
+    shown = ", ".join(f"{r:.3g}" for r in rates[:6]) + (", ..." if n > 6 else "")
+    return f"{head} (at {shown} /s)"
+
+
 def linear_stability(
     params: Mapping[str, object], state: SteadyState, stiffness_factor: float = 1.0
 ) -> np.ndarray:

@@ -106,7 +106,7 @@ def test_steady_writes_csv_with_the_four_cases(tmp_path):
     out = tmp_path / "steady"
     assert main(["steady", "--rates", "1,100,1e4", "--out", str(out)]) == 0
     rows = _rows(out / "steady.csv")
-    assert list(rows[0]) == ["case", "strain_rate", "chi", "mu"]
+    assert list(rows[0]) == ["case", "strain_rate", "chi", "mu", "status"]
     cases = {r["case"] for r in rows}
     assert cases == {"frictionless-unvibrated", "frictionless-vibrated",
                      "frictional-unvibrated", "frictional-vibrated"}

@@ -129,3 +129,51 @@ def test_linear_stability_predicts_the_decay_of_a_perturbation(rate, case):
     t = dt * np.arange(1, 16)
     slope = np.polyfit(t[3:], np.log(np.abs(dev[3:])), 1)[0]
     assert slope == pytest.approx(lam, rel=0.01)
+
+
+def test_no_stress_carries_a_rate_above_the_saturated_plastic_rate():
+    """Independent of the root search: at chi = chi_hat (the frictionless,
+    unvibrated steady compactivity) the plastic rate of eq. gammadot saturates
+    with mu, so a rate above that bound has no steady state."""
+    p = {**steady.steady_params(), "xi0": 0.0, "rho": 0.0, "rho_floor": 0.0}
+    c = Constants.from_params(p)
+    top = local_rates(np.array([0.3]), steady.MU_BOUNDS[1], 1e5, 0.0, c).gdot_pl[0]
+    assert top < 1e5
+    assert steady.steady_states(p, 1e5) == []
+    assert steady.missing_states(steady.steady_curves(p, [1.0, 1e5]), [1.0, 1e5]) == [
+        (case, 1e5) for case in steady.CASES
+    ]
+
+
+def test_stz_steady_reports_the_rates_without_a_steady_state(tmp_path, capsys, monkeypatch):
+    """A row with status no-steady-state per case, a mark in the figure, the count in the CLI line."""
+    import csv
+
+    from stz_core import io, plotting
+    from stz_core.cli import main
+
+    drawn: list[object] = []
+    figure = plotting.steady_figure
+
+    def spy(path, rows, title="", missing=()):
+        drawn.append(list(missing))
+        figure(path, rows, title, missing=missing)
+
+    monkeypatch.setattr(plotting, "steady_figure", spy)
+    out = tmp_path / "steady"
+    assert main(["steady", "--rates", "1,1e5", "--out", str(out)]) == 0
+    with open(out / "steady.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    none = [r for r in table if r["status"] == io.STEADY_NONE]
+    found = [r for r in table if r["status"] == io.STEADY_FOUND]
+    assert [(r["case"], float(r["strain_rate"]), r["chi"], r["mu"]) for r in none] == [
+        (case, 1e5, "", "") for case in steady.CASES
+    ]
+    assert found and all(float(r["strain_rate"]) == 1.0 for r in found)
+    assert [r["case"] for r in table] == sorted((r["case"] for r in table), key=steady.CASES.index)
+    line = capsys.readouterr().out.strip()
+    assert line.startswith(
+        f"{len(found)} steady states at 2 rates; 1 rate without a steady state (above 1 /s)")
+    assert drawn == [[(case, 1e5) for case in steady.CASES]]
+    assert io.read_missing(out) == [(case, 1e5) for case in steady.CASES]
+    assert len(io.read_steady(out)) == len(found)
