@@ -1,26 +1,29 @@
 """A run's fields and time series as a self-describing NetCDF dataset (``fields.nc``).
 
-:func:`run_dataset` turns a :class:`~stz_core.run.RunResult` into an
-``xarray.Dataset`` (pure, no I/O); :func:`write_netcdf` writes it.  Coordinates
-are ``time`` (s) and ``y`` (m, across the layer); the imposed ``strain`` is a
-second coordinate along ``time``.  Every variable carries ``units`` and
-``long_name``; units come from the run's series definitions
-(:data:`stz_core.io.SERIES_UNITS`) and the registry, never restated here.  The
-run's parameters are global attributes ``param_<name>`` with their units in
+:func:`layout` describes the file (pure, no I/O): coordinates ``time`` (s) and
+``y`` (m, across the layer), the imposed ``strain`` as a second coordinate
+along ``time``, the series and fields, every variable with ``units`` and
+``long_name`` (units from the run's series definitions,
+:data:`stz_core.io.SERIES_UNITS`, and the registry, never restated here), and
+the run's parameters as global attributes ``param_<name>`` with their units in
 ``param_<name>_units``, so that ``xarray.open_dataset("fields.nc")`` gives
 everything needed to interpret and repeat the run.
 
-The file is NetCDF-4 (HDF5) written through the netCDF4 library, which any
-NetCDF-4 reader (xarray, netCDF4, ncdump, MATLAB, ParaView) opens.
+:func:`write_netcdf` writes that layout with the netCDF4 library directly (NetCDF-4/HDF5, which any
+NetCDF-4 reader opens: xarray, netCDF4, ncdump, MATLAB, ParaView); :func:`run_dataset`
+builds the same layout as an ``xarray.Dataset`` for users of xarray.  The file is the one
+``run_dataset(...).to_netcdf(engine="netcdf4")`` writes with the encoding of
+:data:`ENCODING_NOTE` (the tests compare the two), without importing xarray (and the dask,
+pandas and other modules xarray looks for), which took most of a short run's wall time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from . import __version__
 from .io import SERIES_UNITS, preset_name
@@ -30,8 +33,13 @@ from .run import SERIES, RunResult
 
 #: File name of the dataset in a run's result folder.
 FILE_NAME = RUN_NETCDF
-#: The NetCDF engine xarray writes with.
+#: The NetCDF engine of :func:`run_dataset`'s ``to_netcdf`` that writes the same file.
 ENGINE = "netcdf4"
+#: How the file is encoded: no fill values (a run has no missing values); the
+#: fields compressed (zlib level 4 with the shuffle filter, one chunk per field).
+ENCODING_NOTE = "no _FillValue; fields zlib complevel 4, shuffle, one chunk"
+#: zlib level of the fields.
+COMPLEVEL = 4
 
 #: Long names of the run's series.  The two loading inputs take theirs from
 #: the registry.
@@ -70,32 +78,53 @@ def _attr_value(value: object) -> float | int | str:
     return str(value)
 
 
-def run_dataset(
-    result: RunResult, *, scenario: str | None = None, preset: str | None = None
-) -> xr.Dataset:
-    """The run as an ``xarray.Dataset``: series on ``time``, fields on
-    ``(time, y)``, parameters and provenance as attributes."""
+@dataclass(frozen=True)
+class Variable:
+    """One variable of the file: its dimensions, values, attributes, and whether
+    it is compressed."""
+
+    dims: tuple[str, ...]
+    data: np.ndarray
+    attrs: dict[str, str]
+    compressed: bool = False
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What ``fields.nc`` holds: the dimensions (name -> size), the variables in
+    file order (data variables, then the coordinates ``time``, ``y``,
+    ``strain``), the names of the coordinates and the global attributes."""
+
+    dims: dict[str, int]
+    variables: dict[str, Variable]
+    coords: tuple[str, ...]
+    attrs: dict[str, object]
+
+
+def layout(result: RunResult, *, scenario: str | None = None, preset: str | None = None) -> Layout:
+    """The file's content for ``result``: series on ``time``, fields on
+    ``(time, y)``, parameters and provenance as attributes (``preset`` None is
+    recorded as the default preset's name)."""
     missing = [n for n in SERIES if n not in SERIES_UNITS or n not in SERIES_LONG_NAMES]
     if missing:
         raise KeyError(f"series without unit or long name: {', '.join(missing)}")
     coords = {
-        "time": ("time", np.asarray(result.series["time"], dtype=float),
-                 {**_attrs(SERIES_UNITS["time"], SERIES_LONG_NAMES["time"]), "axis": "T"}),
-        "y": ("y", np.asarray(result.y, dtype=float),
-              {**_attrs(REGISTRY["thickness"].unit, "position across the layer"),
-               "axis": "Y"}),
-        "strain": ("time", np.asarray(result.series["strain"], dtype=float),
-                   _attrs(SERIES_UNITS["strain"], SERIES_LONG_NAMES["strain"])),
+        "time": Variable(("time",), np.asarray(result.series["time"], dtype=float),
+                         {**_attrs(SERIES_UNITS["time"], SERIES_LONG_NAMES["time"]), "axis": "T"}),
+        "y": Variable(("y",), np.asarray(result.y, dtype=float),
+                      {**_attrs(REGISTRY["thickness"].unit, "position across the layer"), "axis": "Y"}),
+        "strain": Variable(("time",), np.asarray(result.series["strain"], dtype=float),
+                           _attrs(SERIES_UNITS["strain"], SERIES_LONG_NAMES["strain"])),
     }
-    data_vars: dict[str, tuple] = {}
+    data_vars: dict[str, Variable] = {}
     for name in SERIES:
         if name in coords:
             continue
-        data_vars[name] = ("time", np.asarray(result.series[name], dtype=float),
-                           _attrs(SERIES_UNITS[name], SERIES_LONG_NAMES[name]))
+        data_vars[name] = Variable(("time",), np.asarray(result.series[name], dtype=float),
+                                   _attrs(SERIES_UNITS[name], SERIES_LONG_NAMES[name]))
     for name, (unit_of, long_name) in FIELDS.items():
-        data_vars[name] = (("time", "y"), np.asarray(getattr(result, name), dtype=float),
-                           _attrs(SERIES_UNITS[unit_of], long_name))
+        data_vars[name] = Variable(("time", "y"), np.asarray(getattr(result, name), dtype=float),
+                                   _attrs(SERIES_UNITS[unit_of], long_name), compressed=True)
     attrs: dict[str, object] = {
         "title": "stz-gouge run: sheared granular layer, STZ model of Kothari and Elbanna",
         "Conventions": "CF-1.8",
@@ -116,17 +145,53 @@ def run_dataset(
             "piecewise-linear schedules: times in s, strain-rate values in "
             f"{REGISTRY['strain_rate'].unit}, rho values in {REGISTRY['rho'].unit}"
         )
-    return xr.Dataset(data_vars=data_vars, coords=coords, attrs=attrs)
+    dims = {"time": coords["time"].data.size, "y": coords["y"].data.size}
+    return Layout(dims, {**data_vars, **coords}, tuple(coords), attrs)
+
+
+def run_dataset(result: RunResult, *, scenario: str | None = None, preset: str | None = None):
+    """The run as an ``xarray.Dataset`` (the :func:`layout` of ``fields.nc``):
+    series on ``time``, fields on ``(time, y)``, parameters and provenance as
+    attributes.  Imports xarray."""
+    import xarray as xr
+
+    lay = layout(result, scenario=scenario, preset=preset)
+    as_tuple = {n: (v.dims, v.data, dict(v.attrs)) for n, v in lay.variables.items()}
+    return xr.Dataset(
+        data_vars={n: t for n, t in as_tuple.items() if n not in lay.coords},
+        coords={n: as_tuple[n] for n in lay.coords},
+        attrs=dict(lay.attrs),
+    )
 
 
 def write_netcdf(
     result: RunResult, path: Path, *, scenario: str | None = None, preset: str | None = None
 ) -> Path:
-    """Write :func:`run_dataset` to ``path`` (NetCDF-4, compressed fields; a
-    run has no missing values, so no variable gets a fill value)."""
-    ds = run_dataset(result, scenario=scenario, preset=preset)
-    encoding: dict[str, dict[str, object]] = {name: {"_FillValue": None} for name in ds.variables}
-    for name in FIELDS:
-        encoding[name].update(zlib=True, complevel=4)
-    ds.to_netcdf(Path(path), engine=ENGINE, format="NETCDF4", encoding=encoding)
+    """Write the :func:`layout` to ``path`` with netCDF4 (NetCDF-4, compressed
+    fields; a run has no missing values, so no variable gets a fill value).
+
+    Written as xarray writes a Dataset: the non-dimension coordinate ``strain``
+    named in a ``coordinates`` attribute of every data variable along ``time``."""
+    import netCDF4
+
+    lay = layout(result, scenario=scenario, preset=preset)
+    aux = [n for n in lay.coords if n not in lay.dims]
+    with netCDF4.Dataset(Path(path), "w", format="NETCDF4") as nc:
+        for key, value in lay.attrs.items():
+            nc.setncattr(key, value)
+        for dim, size in lay.dims.items():
+            nc.createDimension(dim, size)
+        for name, v in lay.variables.items():
+            extra = {"zlib": True, "complevel": COMPLEVEL, "shuffle": True,
+                     "chunksizes": v.data.shape} if v.compressed else {}
+            var = nc.createVariable(name, v.data.dtype, v.dims, fill_value=None, **extra)
+            var.set_auto_maskandscale(False)
+            var[...] = v.data
+            attrs = dict(v.attrs)
+            shared = [c for c in aux if name not in lay.coords
+                      and set(lay.variables[c].dims) <= set(v.dims)]
+            if shared:
+                attrs["coordinates"] = " ".join(shared)
+            for key, value in attrs.items():
+                var.setncattr(key, value)
     return Path(path)

@@ -90,3 +90,64 @@ def test_parameters_of_a_plain_run_are_attributes(tmp_path):
         assert ds.attrs["param_diffusion_form"] == "quadratic"
         assert ds.attrs["param_n_cells"] == 5
         assert ds.attrs["param_pressure"] == p["pressure"] and ds.attrs["param_pressure_units"] == "Pa"
+
+
+def _describe(path) -> dict[str, object]:
+    """Everything a NetCDF reader sees in ``path``, read with netCDF4: dimensions,
+    global attributes (in order, with their types), and per variable its
+    dimensions, type, filters, chunking, attributes (in order) and values."""
+    import netCDF4
+
+    def attrs(obj) -> list[tuple[str, str, object]]:
+        out = []
+        for k in obj.ncattrs():
+            v = obj.getncattr(k)
+            out.append((k, type(v).__name__, np.asarray(v).tolist()))
+        return out
+
+    with netCDF4.Dataset(path) as nc:
+        return {
+            "format": nc.data_model,
+            "dims": [(d.name, d.size, d.isunlimited()) for d in nc.dimensions.values()],
+            "attrs": attrs(nc),
+            "variables": [
+                (n, v.dimensions, str(v.dtype), v.filters(), v.chunking(), attrs(v), v[...].data.tobytes())
+                for n, v in nc.variables.items()
+            ],
+        }
+
+
+def test_the_file_is_the_one_xarray_writes(result, tmp_path):
+    """A second writer: xarray's to_netcdf of run_dataset with the encoding the
+    file had when it was written through xarray (no fill values, fields zlib 4)."""
+    ours = write_netcdf(result, tmp_path / "ours.nc", scenario="iv-medium-short", preset="calibrated")
+    ds = run_dataset(result, scenario="iv-medium-short", preset="calibrated")
+    encoding = {name: {"_FillValue": None} for name in ds.variables}
+    for name in FIELDS:
+        encoding[name].update(zlib=True, complevel=4)
+    theirs = tmp_path / "xarray.nc"
+    ds.to_netcdf(theirs, engine="netcdf4", format="NETCDF4", encoding=encoding)
+    assert _describe(ours) == _describe(theirs)
+    with xr.open_dataset(ours) as a, xr.open_dataset(theirs) as b:
+        xr.testing.assert_identical(a, b)
+        xr.testing.assert_equal(a, ds)  # values and coordinates (a 1-element attribute reads back a scalar)
+
+
+def test_writing_the_file_does_not_import_xarray(tmp_path):
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from stz_core.registry import resolve\n"
+        "from stz_core.run import run\n"
+        "from stz_core.netcdf import write_netcdf\n"
+        "p = resolve(overrides={'n_cells': 5, 'strain_end': 0.02})\n"
+        f"write_netcdf(run(p), {str(tmp_path / 'f.nc')!r})\n"
+        "print(sorted(m for m in ('xarray', 'dask', 'pandas') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         check=True)
+    assert out.stdout.strip() == "[]"
+    with xr.open_dataset(tmp_path / "f.nc") as ds:
+        assert ds.attrs["preset"] == "table1" and ds.sizes["y"] == 5
