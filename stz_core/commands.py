@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from .registry import PRESET_DESCRIPTIONS, PRESETS, REGISTRY, ParameterError, parse_assignments
 
@@ -132,6 +134,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def parse_episode(text: str):
     """``START:END:RHO[:RAMP]`` (strains and intensity) into a VibrationEpisode."""
+    import numpy as np
+
     from .loading import VibrationEpisode
 
     parts = text.split(":")
@@ -153,6 +157,8 @@ def parse_episode(text: str):
 
 def parse_rates(text: str | None) -> np.ndarray:
     """``a,b,c`` or log-spaced ``START:STOP:COUNT``; default 1e-2 to 1e5 /s."""
+    import numpy as np
+
     from .results import check_steady_size
     from .steady import CASES, default_rates
 
@@ -200,6 +206,8 @@ def cmd_steady(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run the grid product of a scenario."""
+    import numpy as np
+
     from .sweep import parse_grid, sweep
 
     grids: dict[str, list] = {}

@@ -15,12 +15,15 @@ import platform
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import __version__, results
+from . import results
 from .registry import DEFAULT_PRESET, REGISTRY
-from .run import SERIES, RunResult
+
+if TYPE_CHECKING:
+    from .run import RunResult
 
 #: Units of the time-series columns (SI).
 SERIES_UNITS = {
@@ -100,6 +103,8 @@ def preset_name(preset: str | None) -> str:
 def summary(result: RunResult, *, scenario: str | None, preset: str | None) -> dict[str, object]:
     """The run's summary record: parameters, versions, timings, diagnostics.
     ``preset`` None (the default preset) is recorded by its name."""
+    from . import __version__
+
     return {
         "scenario": scenario,
         "preset": preset_name(preset),
@@ -139,6 +144,7 @@ def write_run(
     for what it may replace)."""
     from .netcdf import write_netcdf
     from .plotting import run_figures
+    from .run import SERIES
 
     with results.result_folder(Path(out_dir), results.RUN) as tmp:
         cols = list(SERIES)

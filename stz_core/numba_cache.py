@@ -11,7 +11,15 @@ copy vendored into an FMU under another package name has its own, and any
 change of the code gets a fresh one.  ``NUMBA_CACHE_DIR``, if set, is used
 as the base instead of the user cache directory.
 
-Importing this module imports numba; :mod:`stz_core.engines` catches its absence.
+Loading a cached function is made cheap (:class:`QuickLoadCache`): numba
+refreshes its whole compiler (every typing and lowering registry, which imports
+most of ``numba.np`` and scipy.linalg) before it loads a cached function, though
+only the compiler needs that; here only the runtime the loaded code calls
+(NRT, the allocator) is initialised, and a function that must be compiled still
+gets the full refresh from numba's compiler.  A short run's first call then takes
+about a third of the time.
+
+Importing this module imports numba; :mod:`stz_core.integrators` catches its absence.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from pathlib import Path
 
 import numba
 from numba.core import caching
+from numba.core.runtime import rtsys
 
 #: The modules whose functions are compiled, relative to this package.
 COMPILED_MODULES = ("kernels.py", "bdf.py", "libm.py", "numba_cache.py")
@@ -101,5 +110,33 @@ class ContentCacheLocator(caching._CacheLocator):
 if ContentCacheLocator not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
 
-#: ``numba.njit`` with the cache on (every compiled function of the package uses it).
-njit = functools.partial(numba.njit, cache=True, nogil=True, error_model="numpy")
+class QuickLoadCache(caching.FunctionCache):
+    """numba's function cache, loading a cached overload without refreshing the
+    compiler's registries: the loaded machine code needs only the runtime
+    (``rtsys``), which is initialised; a miss compiles as usual (numba's
+    compiler refreshes the registries itself)."""
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+
+#: numba's internals that :class:`QuickLoadCache` relies on; without them
+#: (another numba version) the functions keep numba's own cache.
+_QUICK_LOAD = all(hasattr(caching.FunctionCache, a) for a in ("_guard_against_spurious_io_errors",
+                                                            "_load_overload"))
+
+
+def njit(func=None, **options):
+    """``numba.njit`` with the cache on and :class:`QuickLoadCache` (every
+    compiled function of the package uses it); ``@njit`` or ``@njit(**options)``."""
+    options = {"cache": True, "nogil": True, "error_model": "numpy", **options}
+
+    def decorate(f):
+        dispatcher = numba.njit(**options)(f)
+        if _QUICK_LOAD and isinstance(getattr(dispatcher, "_cache", None), caching.FunctionCache):
+            dispatcher._cache = QuickLoadCache(dispatcher.py_func)
+        return dispatcher
+
+    return decorate if func is None else decorate(func)
