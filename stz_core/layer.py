@@ -12,14 +12,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import csc_matrix
 
 from . import diagnostics
 from . import model as mdl
 from .integrators import LinearInputs, OnStep, Solution, SolverError, WorkCounters, make_integrator
 from .registry import REGISTRY, ParameterError, resolve
+
+if TYPE_CHECKING:
+    from scipy.sparse import csc_matrix
 
 __all__ = [
     "GougeLayer", "LayerOutputs", "LayerState", "SolverError", "WorkCounters", "check_input",

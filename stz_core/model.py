@@ -18,13 +18,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.sparse import csc_matrix
 
 from .grid import Grid, diffusion, face_diffusivity, initial_chi
 from .rheology import Constants, local_rates, series_modulus
+
+if TYPE_CHECKING:
+    from scipy.sparse import csc_matrix
 
 #: Complex-step size for the reference Jacobian (exact to rounding for analytic functions).
 COMPLEX_STEP = 1e-30
@@ -126,6 +128,8 @@ def _colouring(n: int) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndar
 
 def jacobian(model: Model, x: np.ndarray, strain_rate: float, rho: float) -> csc_matrix:
     """Exact sparse Jacobian of :func:`rhs` by the complex step (see module doc)."""
+    from scipy.sparse import csc_matrix
+
     n = model.n
     h = COMPLEX_STEP
     c_rows, c_cols, c_masks = _colouring(n)
