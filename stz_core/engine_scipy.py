@@ -11,11 +11,15 @@ deleted the folder the FMU was extracted to.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.sparse import csc_matrix
 
 from . import model as mdl
 from .integrators import LinearInputs, OnStep, Solution, SolverError, WorkCounters
+
+if TYPE_CHECKING:
+    from scipy.sparse import csc_matrix
 
 
 class ScipyIntegrator:

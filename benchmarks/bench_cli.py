@@ -1,0 +1,127 @@
+"""Wall time of ``stz`` commands in fresh processes, with warm caches, and where it goes.
+
+A command a scientist types should take about as long as its work.  Each
+command is started as a new process (``python -m stz_core.cli ...``, the
+console script's entry point; the interpreter's start counts) and timed from
+just before the spawn to its exit; the median of ``--repeats`` (default 5) is
+reported, with the children's CPU time (user + system), which on a loaded
+machine estimates what an idle one would take.  Caches are warm: one untimed
+run of each command first (numba's compiled code, matplotlib's font list,
+Python's bytecode).
+
+Then the short run is profiled (cProfile, in a fresh process; the profiler
+slows everything down, so its times add to more than the wall time): imports,
+the run and numba's loading of its cache in it, and the result folder, with
+``fields.nc`` and the figures in it.
+
+    python benchmarks/bench_cli.py [--repeats 5] [--report]
+
+``--report`` adds ``stz report --quick`` (the CI report, minutes; the same
+medians).  Prints Markdown tables.  Targets (issue 18): the run under 1.5 s,
+``stz scenarios`` and ``stz --help`` under 0.3 s, ``stz report --quick``
+under 12 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pstats
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The short run of the issue.
+RUN = ["run", "r10-frictionless-unvibrated", "--preset", "table1", "--set", "n_cells=100",
+       "--set", "strain_end=3", "--quiet"]
+#: Command -> (arguments, whether it takes a fresh --out, target in s).
+COMMANDS = {
+    "stz --help": (["--help"], False, 0.3),
+    "stz scenarios": (["scenarios"], False, 0.3),
+    "stz run (100 cells, strain 3)": (RUN, True, 1.5),
+}
+REPORT = {"stz report --quick": (["report", "--quick"], True, 12.0)}
+
+#: Profile rows: label -> the function (file suffix, function name) whose cumulative time it is.
+PROFILE_ROWS = {
+    "imports (all, wherever made)": ("<frozen importlib._bootstrap>", "_find_and_load"),
+    "run (stz_core.run.run)": ("stz_core/run.py", "run"),
+    "  of it numba: load the cached code": ("numba/core/dispatcher.py", "_compile_for_args"),
+    "result folder (io.write_run)": ("stz_core/io.py", "write_run"),
+    "  of it fields.nc (netcdf.write_netcdf)": ("stz_core/netcdf.py", "write_netcdf"),
+    "  of it figures (plotting.run_figures)": ("stz_core/plotting.py", "run_figures"),
+    "  of it importing the plotting module": ("stz_core/plotting.py", "<module>"),
+}
+
+
+def _env() -> dict[str, str]:
+    path = os.environ.get("PYTHONPATH")
+    return {**os.environ, "PYTHONPATH": str(ROOT) + (os.pathsep + path if path else "")}
+
+
+def _command(args: list[str], out: Path | None) -> list[str]:
+    return [sys.executable, "-m", "stz_core.cli", *args, *([] if out is None else ["--out", str(out)])]
+
+
+def timed(args: list[str], with_out: bool, work: Path) -> tuple[float, float]:
+    """Wall and CPU time (s) of one fresh process running ``stz args``."""
+    out = work / "out" if with_out else None
+    if out is not None and out.exists():
+        shutil.rmtree(out)
+    before = os.times()
+    t0 = time.perf_counter()
+    subprocess.run(_command(args, out), check=True, stdout=subprocess.DEVNULL, env=_env(), cwd=work)
+    wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
+    return wall, cpu
+
+
+def profile_run(work: Path) -> dict[str, float]:
+    """Cumulative times of :data:`PROFILE_ROWS` in one profiled fresh process of the short run."""
+    out, stats = work / "prof-out", work / "run.prof"
+    if out.exists():
+        shutil.rmtree(out)
+    cmd = [sys.executable, "-m", "cProfile", "-o", str(stats), "-m", "stz_core.cli", *RUN, "--out", str(out)]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=_env(), cwd=work)
+    rows = {"total (profiled process)": time.perf_counter() - t0}
+    st = pstats.Stats(str(stats)).stats  # type: ignore[attr-defined]
+    for label, (file, func) in PROFILE_ROWS.items():
+        rows[label] = sum(v[3] for (f, _, name), v in st.items() if f.endswith(file) and name == func)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--report", action="store_true", help="add stz report --quick")
+    a = ap.parse_args()
+    commands = {**COMMANDS, **(REPORT if a.report else {})}
+    with tempfile.TemporaryDirectory(prefix="stz-bench-cli-") as tmp:
+        work = Path(tmp)
+        for args, with_out, _ in commands.values():  # warm every cache
+            timed(args, with_out, work)
+        print(f"load average at start: {os.getloadavg()[0]:.1f} (2 cores)\n")
+        print(f"| command | wall, median of {a.repeats} (s) | CPU (s) | target (s) |")
+        print("|---|---|---|---|")
+        for name, (args, with_out, target) in commands.items():
+            samples = [timed(args, with_out, work) for _ in range(a.repeats)]
+            wall = statistics.median(s[0] for s in samples)
+            cpu = statistics.median(s[1] for s in samples)
+            print(f"| `{name}` | {wall:.2f} | {cpu:.2f} | {target:g} |")
+        print(f"\nload average at end: {os.getloadavg()[0]:.1f}\n")
+        print("Where the short run's time goes (cProfile, one fresh process; cumulative s):\n")
+        print("| part | s |")
+        print("|---|---|")
+        for label, secs in profile_run(work).items():
+            print(f"| {label} | {secs:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
