@@ -83,6 +83,11 @@ def readme(res: Resolution, infos: dict[str, list[figures.FigureInfo]], passed: 
                   "(`python -m reports.study`): claims passed per point, and the share of the region in "
                   "which each claim passes, in [study.md](study.md).", "",
                   "![claims passed per point](study/region.png)", ""]
+    lines += ["## Numbers in the figures' files", "",
+              f"Every CSV holds exactly the numbers its figure draws, rounded to {figures.DIGITS} "
+              f"significant digits ({figures.MAP_DIGITS} for the compactivity maps; 1 kPa for a "
+              "stress of tens of MPa, 1e-4 for chi), few enough that differences in the last bits "
+              "of a result (another processor's rounding) leave the files unchanged.", ""]
     for p, fl in infos.items():
         lines += [f"## Figures, preset `{p}`", ""]
         for f in fl:

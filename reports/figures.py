@@ -4,6 +4,13 @@ Every figure function takes one preset's :class:`reports.runs.Evidence` and a
 folder, draws with :mod:`stz_core.plotting` (one style, deterministic
 metadata), writes ``NAME.png``, ``NAME.svg`` and ``NAME.csv`` (exactly the
 numbers drawn) and returns a :class:`FigureInfo` with the caption.
+
+The files are a function of the code and its inputs only: every drawn number
+is first rounded to :data:`DIGITS` significant digits (:data:`MAP_DIGITS` for
+the compactivity maps), so that the CSV holds exactly what is drawn and a
+difference in the last bits of a result (another processor's rounding) changes
+neither; series windows and the band's cell are chosen from the parameters or
+from rounded values, never from a computed quantity compared with a threshold.
 """
 
 from __future__ import annotations
@@ -26,7 +33,11 @@ FORMATS = ("png", "svg")
 #: and y columns, to keep the report a few MB.
 MAP_ROWS = 101
 MAP_COLUMNS = 80
-#: Significant digits of the compactivity maps' CSV (chi is O(0.1-1)).
+#: Significant digits of the drawn and tabulated numbers: stresses to 1 kPa at
+#: tens of MPa, strains and fractions to 1e-4 or finer (the solver's relative
+#: tolerance is 1e-8, so more digits would print rounding, not physics).
+DIGITS = 5
+#: Significant digits of the compactivity maps (chi is O(0.1-1): 1e-4).
 MAP_DIGITS = 4
 
 
@@ -39,7 +50,16 @@ class FigureInfo:
     caption: str
 
 
-def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence[object]], digits: int = 6) -> None:
+def rounded(values: object, digits: int = DIGITS) -> np.ndarray:
+    """``values`` rounded to ``digits`` significant digits, as the CSV prints them
+    (the figures draw these, so the CSV is exactly what is drawn)."""
+    a = np.asarray(values, dtype=float)
+    spec = f".{digits}g"
+    return np.array([float(format(v, spec)) for v in a.ravel()]).reshape(a.shape)
+
+
+def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence[object]],
+                digits: int = DIGITS) -> None:
     """CSV with floats to ``digits`` significant digits (compact and reproducible)."""
     spec = f".{digits}g"
     with open(path, "w", newline="") as f:
@@ -66,9 +86,10 @@ def _label(case: str) -> str:
 
 def steady(ev: Evidence, folder: Path) -> FigureInfo:
     """Fig. 2: homogeneous steady chi and mu against strain rate, four cases."""
-    rows = as_rows(ev.steady)
-    plotting.steady_figure(folder / "fig2-steady.png", rows, f"steady states, preset {ev.preset}")
-    plotting.steady_figure(folder / "fig2-steady.svg", rows, f"steady states, preset {ev.preset}")
+    rows = [{**r, "chi": float(rounded(r["chi"])), "mu": float(rounded(r["mu"]))}
+            for r in as_rows(ev.steady)]
+    for fmt in FORMATS:
+        plotting.steady_figure(folder / f"fig2-steady.{fmt}", rows, f"steady states, preset {ev.preset}")
     write_table(folder / "fig2-steady.csv", ["case", "strain_rate", "chi", "mu"],
                 [[r["case"], r["strain_rate"], r["chi"], r["mu"]] for r in rows])
     g = [float(r["strain_rate"]) for r in rows]
@@ -76,25 +97,30 @@ def steady(ev: Evidence, folder: Path) -> FigureInfo:
                       f"Homogeneous steady compactivity chi_ss and stress ratio mu_ss against imposed "
                       f"strain rate ({min(g):g} to {max(g):g}/s), p = {STEADY_PRESSURE / 1e6:g} MPa, "
                       f"preset `{ev.preset}`, four cases (friction xi0 = 0 or the preset's value, "
-                      f"vibration rho = 0 or the preset's value); every root is shown.")
+                      f"vibration rho = 0 or the preset's value), each its own marker (open markers "
+                      f"where cases coincide); every root is shown.")
 
 
 def _fig3_grid(ev: Evidence, series: str,
                scale: float = 1.0) -> tuple[np.ndarray, list[str], list[np.ndarray]]:
     names = [f"r{rate}-{case}" for rate in RATES for case in CASES]
-    strain = ev.runs[names[0]].series["strain"]
-    return strain, names, [ev.runs[n].series[series] / scale for n in names]
+    strain = rounded(ev.runs[names[0]].series["strain"])
+    return strain, names, [rounded(ev.runs[n].series[series] / scale) for n in names]
 
 
-def _rate_panels(strain, names, cols, ylabel: str, ylim: tuple[float, float] | None = None):
-    """One panel per rate (10, 100, 1000/s), the four cases in each."""
-    fig = plotting.new_figure(10.0, 3.4)
+def _rate_panels(strain, names, cols, ylabel: str, ylim: tuple[float, float] | None = None,
+                 reference: float | None = None):
+    """One panel per rate (10, 100, 1000/s), the four cases in each; ``reference``:
+    the uniform-flow value of the localization fraction, drawn in every panel."""
+    fig = plotting.new_figure(10.0, 3.6)
     axes = fig.subplots(1, 3, sharey=True)
     for ax, rate in zip(axes, RATES, strict=True):
         for n, c in zip(names, cols, strict=True):
             if n.startswith(f"r{rate}-"):
                 case = n.split("-", 1)[1]
-                ax.plot(strain, c, color=plotting.CASE_COLOURS[case], label=_label(case))
+                ax.plot(strain, c, label=_label(case), **plotting.case_line(case))
+        if reference is not None:
+            plotting.localization_reference(ax, reference)
         ax.set_title(f"{rate}/s")
         ax.set_xlabel("imposed shear strain")
         if ylim is not None:
@@ -117,16 +143,18 @@ def stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
 
 
 def localization(ev: Evidence, folder: Path) -> FigureInfo:
-    """Localization fraction against strain for the twelve runs."""
+    """Localization fraction against strain for the twelve runs, with its
+    uniform-flow value (the window ``band_window``) as a reference line."""
     strain, names, cols = _fig3_grid(ev, "localization_fraction")
-    fig = _rate_panels(strain, names, cols, "localization fraction", (0.0, 1.05))
+    w = float(next(iter(ev.runs.values())).params["band_window"])
+    fig = _rate_panels(strain, names, cols, "localization fraction", (0.0, 1.05), reference=w)
+    fig.suptitle(f"localization fraction: {plotting.localization_definition(w)}", fontsize=9)
     _save(fig, folder, "localization")
     write_table(folder / "localization.csv", ["strain", *names], np.column_stack([strain, *cols]).tolist())
-    w = float(next(iter(ev.runs.values())).params["band_window"])
     return FigureInfo("localization", "Localization fraction",
                       f"Share of the plastic flow carried by a window of width {w:g} L centred on the "
-                      f"peak of the plastic strain rate (uniform flow: {w:g}), for the twelve runs of "
-                      f"Fig. 3; {_grid_text(ev)}.")
+                      f"peak of the plastic strain rate (dashed: uniform flow, {w:g}), for the twelve "
+                      f"runs of Fig. 3; {_grid_text(ev)}.")
 
 
 def _subsample(n: int, limit: int) -> np.ndarray:
@@ -137,11 +165,17 @@ def _subsample(n: int, limit: int) -> np.ndarray:
     return idx
 
 
+#: The compactivity maps' colour scale runs between multiples of this step (so
+#: that its ends do not follow the last bits of the extreme values).
+MAP_SCALE_STEP = 0.01
+
+
 def _maps(ev: Evidence, folder: Path, name: str, layout: list[list[str]], titles: list[list[str]]) -> None:
     runs = [[ev.runs[n] for n in row] for row in layout]
     flat = [r for row in runs for r in row]
-    lo = min(float(r.chi.min()) for r in flat)
-    hi = max(float(r.chi.max()) for r in flat)
+    lo = np.floor(min(float(r.chi.min()) for r in flat) / MAP_SCALE_STEP) * MAP_SCALE_STEP
+    hi = np.ceil(max(float(r.chi.max()) for r in flat) / MAP_SCALE_STEP) * MAP_SCALE_STEP
+    lo, hi = round(lo, 6), round(hi, 6)
     nrow, ncol = len(layout), len(layout[0])
     fig = plotting.new_figure(3.0 * ncol + 0.8, 2.3 * nrow)
     axes = np.atleast_2d(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False))
@@ -153,13 +187,13 @@ def _maps(ev: Evidence, folder: Path, name: str, layout: list[list[str]], titles
             L = float(r.params["thickness"])
             rows = _subsample(r.chi.shape[0], MAP_ROWS)
             cols = _subsample(r.chi.shape[1], MAP_COLUMNS)
-            strain = r.series["strain"][rows]
-            yl = r.y[cols] / L
-            chi = np.array([[float(format(x, f".{MAP_DIGITS}g")) for x in row]
-                            for row in r.chi[np.ix_(rows, cols)]])  # drawn as stored
+            strain = rounded(r.series["strain"][rows])
+            yl = rounded(r.y[cols] / L)
+            chi = rounded(r.chi[np.ix_(rows, cols)], MAP_DIGITS)  # drawn as stored
             ax = axes[i, j]
             mesh = ax.pcolormesh(yl, strain, chi, shading="nearest", cmap="viridis",
                                  vmin=lo, vmax=hi, rasterized=True)
+            ax.grid(False)
             ax.set_title(titles[i][j], fontsize=8)
             if i == nrow - 1:
                 ax.set_xlabel("y / L")
@@ -194,34 +228,42 @@ def _iv_layout() -> tuple[list[list[str]], list[list[str]]]:
 
 
 def iv_stress_strain(ev: Evidence, folder: Path) -> FigureInfo:
-    """Fig. 5: intermittent vibration stress-strain, one panel per intensity."""
+    """Fig. 5: intermittent vibration stress-strain, one panel per run (rows:
+    episode durations, columns: intensities), each over the unvibrated layer,
+    with the episode shaded, so that no curve hides another."""
     ref = ev.runs["r100-frictional-unvibrated"]
-    strain = ev.runs[IV[0]].series["strain"]
+    strain = rounded(ev.runs[IV[0]].series["strain"])
     n = strain.size
-    ref_stress = ref.series["shear_stress"][:n] / 1e6
-    fig = plotting.new_figure(10.0, 3.4)
-    axes = fig.subplots(1, 3, sharey=True)
+    ref_stress = rounded(ref.series["shear_stress"][:n] / 1e6)
+    levels, durations = list(IV_INTENSITIES), list(IV_DURATIONS)
+    fig = plotting.new_figure(10.0, 7.0)
+    axes = fig.subplots(len(durations), len(levels), sharex=True, sharey=True, squeeze=False)
     header, cols = ["strain", "reference_MPa"], [strain, ref_stress]
-    shades = {"short": "#1f77b4", "medium": "#2ca02c", "long": "#d62728"}
-    for ax, (level, rho) in zip(axes, IV_INTENSITIES.items(), strict=True):
-        ax.plot(strain, ref_stress, color="0.6", lw=0.8, label="no vibration")
-        for d, dur in IV_DURATIONS.items():
-            s = ev.runs[f"iv-{level}-{d}"].series["shear_stress"] / 1e6
-            ax.plot(strain, s, color=shades[d], label=f"{d} ({IV_START_STRAIN:g}-{IV_START_STRAIN + dur:g})")
+    for i, d in enumerate(durations):
+        dur = IV_DURATIONS[d]
+        for j, level in enumerate(levels):
+            ax = axes[i, j]
+            s = rounded(ev.runs[f"iv-{level}-{d}"].series["shear_stress"] / 1e6)
+            ax.axvspan(IV_START_STRAIN, IV_START_STRAIN + dur, color="#fdd0a2", alpha=0.6, lw=0,
+                       label=f"episode ({IV_START_STRAIN:g}-{IV_START_STRAIN + dur:g})")
+            ax.plot(strain, ref_stress, color="0.6", lw=0.8, label="no vibration")
+            ax.plot(strain, s, color="#08306b", lw=1.0, label="with the episode")
+            ax.set_title(f"rho* = {IV_INTENSITIES[level]:g}, {d} episode", fontsize=8)
             header.append(f"iv-{level}-{d}_MPa")
             cols.append(s)
-        ax.set_title(f"rho* = {rho:g}")
-        ax.set_xlabel("imposed shear strain")
-    axes[0].set_ylabel("shear stress (MPa)")
-    axes[0].legend(fontsize=7)
+            if i == len(durations) - 1:
+                ax.set_xlabel("imposed shear strain")
+            if j == 0:
+                ax.set_ylabel("shear stress (MPa)")
+        axes[i, 0].legend(fontsize=6.5, loc="lower right")
     _save(fig, folder, "fig5-iv-stress-strain")
     write_table(folder / "fig5-iv-stress-strain.csv", header, np.column_stack(cols).tolist())
     return FigureInfo("fig5-iv-stress-strain", "Fig. 5: intermittent vibrations, stress-strain",
                       f"Frictional layer at 100/s, unvibrated except for one episode from strain "
-                      f"{IV_START_STRAIN:g} (short, medium, long: "
-                      f"{', '.join(f'{v:g}' for v in IV_DURATIONS.values())} in strain, linear ramps) at "
-                      f"rho* = {', '.join(f'{v:g}' for v in IV_INTENSITIES.values())}; grey: the same "
-                      f"layer without vibration; {_grid_text(ev)}.")
+                      f"{IV_START_STRAIN:g} (rows: short, medium, long: "
+                      f"{', '.join(f'{v:g}' for v in IV_DURATIONS.values())} in strain, linear ramps, "
+                      f"shaded) at rho* = {', '.join(f'{v:g}' for v in IV_INTENSITIES.values())} "
+                      f"(columns); grey: the same layer without vibration; {_grid_text(ev)}.")
 
 
 def iv_compactivity(ev: Evidence, folder: Path) -> FigureInfo:
@@ -244,10 +286,10 @@ def convergence(ev: Evidence, folder: Path) -> FigureInfo:
     for j, name in enumerate(CONVERGENCE):
         for k, n in enumerate(cells):
             r = ev.convergence[(name, n)]
-            strain = r.series["strain"] if strain is None else strain
+            strain = rounded(r.series["strain"]) if strain is None else strain
             m = min(strain.size, r.series["strain"].size)
-            s = r.series["shear_stress"][:m] / 1e6
-            lf = r.series["localization_fraction"][:m]
+            s = rounded(r.series["shear_stress"][:m] / 1e6)
+            lf = rounded(r.series["localization_fraction"][:m])
             tone = ["#9ecae1", "#3182bd", "#08306b"][k]
             axes[0, j].plot(strain[:m], s, color=tone, label=f"{n} cells")
             axes[1, j].plot(strain[:m], lf, color=tone, label=f"{n} cells")
@@ -274,51 +316,73 @@ STICK_SLIP_RUNS = ("r10-frictional-unvibrated", "r100-frictional-unvibrated")
 STICK_SLIP_WINDOW = 1.5
 
 
+def window_start(params: dict, n_samples: int, window: float) -> int:
+    """Index of the first output of the last ``window`` of imposed strain.
+
+    Counted in outputs from the end, from the parameters (``output_interval``),
+    not by comparing computed strains with a threshold: the outputs are at whole
+    multiples of the interval, so the window holds ``round(window / interval)``
+    intervals whatever the last bits of the computed strains."""
+    steps = round(window / float(params["output_interval"]))
+    return max(0, n_samples - 1 - steps)
+
+
+def band_cell(chi: np.ndarray) -> int:
+    """The band's cell: the most disordered one at the end of the run.  The
+    profile is symmetric about the centre up to rounding, so mirror cells are
+    averaged (exactly symmetric) and compared to :data:`DIGITS` digits; a tie
+    goes to the first, the lower half of the layer."""
+    sym = 0.5 * (chi + chi[::-1])
+    return int(np.argmax(rounded(sym)))
+
+
 def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
     """Stick-slip in the band: stress with the band-centre compactivity over the
     last strains (the dilation-compaction cycle of Figs. 4c/4g), and the drop
-    sizes and recurrence intervals of every event."""
+    sizes and recurrence intervals of every event, each on its own axis."""
     from stz_core.diagnostics import DROP_THRESHOLD, stress_drops
 
-    fig = plotting.new_figure(10.0, 6.0)
-    axes = fig.subplots(2, len(STICK_SLIP_RUNS), squeeze=False)
+    fig = plotting.new_figure(10.0, 7.5)
+    axes = fig.subplots(3, len(STICK_SLIP_RUNS), squeeze=False, height_ratios=(1.4, 1.0, 1.0))
     header = ["run", "kind", "strain", "stress_MPa", "chi_band", "drop_MPa", "interval_strain"]
     rows: list[list[object]] = []
     notes = []
     for j, name in enumerate(STICK_SLIP_RUNS):
         r = ev.runs[name]
         e, s = r.series["strain"], r.series["shear_stress"]
-        centre = int(np.argmax(r.chi[-1]))  # the band: the most disordered cell at the end
+        centre = band_cell(r.chi[-1])
         chi_c = r.chi[:, centre]
-        sel = e >= e[-1] - STICK_SLIP_WINDOW
+        first = window_start(r.params, e.size, STICK_SLIP_WINDOW)
+        ew, sw, cw = rounded(e[first:]), rounded(s[first:] / 1e6), rounded(chi_c[first:])
         ax = axes[0, j]
-        ax.plot(e[sel], s[sel] / 1e6, color="#08306b")
-        ax.set_ylabel("shear stress (MPa)")
+        ax.plot(ew, sw, color="#08306b")
+        ax.set_ylabel("shear stress (MPa)", color="#08306b")
         ax.set_title(name)
         twin = ax.twinx()
-        twin.plot(e[sel], chi_c[sel], color="#e6550d", lw=0.8)
-        twin.set_ylabel(f"chi at y = {r.y[centre] * 100:.2f} cm (band)", color="#e6550d")
+        twin.plot(ew, cw, color="#e6550d", lw=0.8)
+        twin.set_ylabel(f"chi at |y| = {abs(r.y[centre]) * 100:.2f} cm (band)", color="#e6550d")
+        twin.grid(False)
         ax.set_xlabel("imposed shear strain")
         nan = float("nan")
-        rows += [[name, "series", float(a), float(b) / 1e6, float(c), nan, nan]
-                 for a, b, c in zip(e[sel], s[sel], chi_c[sel], strict=True)]
+        rows += [[name, "series", a, b, c, nan, nan] for a, b, c in zip(ew, sw, cw, strict=True)]
         drops = stress_drops(e, s, DROP_THRESHOLD * float(np.max(np.abs(s))))[1:]
-        peaks = np.array([d.strain_peak for d in drops])
-        sizes = np.array([d.size / 1e6 for d in drops])
-        gaps = np.diff(peaks) if peaks.size > 1 else np.array([])
-        ax2 = axes[1, j]
-        if sizes.size:
-            ax2.plot(peaks, sizes, "o", ms=3, color="#08306b", label="stress drop (MPa)")
-        if gaps.size:
-            ax2.plot(peaks[1:], gaps * 10.0, "s", ms=3, color="#31a354", label="interval x 10 (strain)")
-        ax2.set_xlabel("imposed strain of the event")
-        ax2.set_ylabel("drop (MPa); 10 x interval")
-        ax2.set_xlim(float(e[0]), float(e[-1]))
-        if sizes.size:
-            ax2.legend(fontsize=7)
-        for k, d in enumerate(drops):
-            rows.append([name, "event", float(d.strain_peak), nan, nan, float(d.size / 1e6),
-                         float(gaps[k - 1]) if k > 0 else nan])
+        peaks = rounded([d.strain_peak for d in drops])
+        sizes = rounded([d.size / 1e6 for d in drops])
+        gaps = rounded(np.diff(peaks)) if peaks.size > 1 else np.array([])
+        ax_drop, ax_gap = axes[1, j], axes[2, j]
+        ax_drop.plot(peaks, sizes, "o", ms=3, color="#08306b")
+        ax_drop.set_ylabel("stress drop (MPa)")
+        ax_gap.plot(peaks[1:], gaps, "s", ms=3, color="#31a354")
+        ax_gap.set_ylabel("recurrence (strain)")
+        ax_gap.set_xlabel("imposed strain of the event")
+        for ax2, v in ((ax_drop, sizes), (ax_gap, gaps)):
+            ax2.set_xlim(float(e[0]), float(rounded(e[-1])))
+            ax2.set_ylim(0.0, 1.15 * float(v.max()) if v.size else 1.0)
+        if not sizes.size:
+            ax_drop.text(0.5, 0.5, "no stick-slip events", ha="center", va="center",
+                         transform=ax_drop.transAxes, color="0.4")
+        for k in range(sizes.size):
+            rows.append([name, "event", peaks[k], nan, nan, sizes[k], gaps[k - 1] if k > 0 else nan])
         notes.append(f"{name}: {sizes.size} events" + (
             f", mean drop {sizes.mean():.3g} MPa, mean interval {gaps.mean():.3g}" if gaps.size else ""))
     _save(fig, folder, "stick-slip")
@@ -326,10 +390,10 @@ def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
     return FigureInfo("stick-slip", "Stick-slip in the band",
                       "Top: shear stress (blue) and the compactivity of the band's centre (orange) over "
                       f"the last {STICK_SLIP_WINDOW:g} of strain: each slip dilates the band, each stick "
-                      "phase compacts it (the paper's Figs. 4c and 4g). Bottom: every stick-slip event "
-                      "(drops after the first, above 0.5% of the peak): drop size and interval to the "
-                      f"previous event. {'; '.join(notes)}; {_grid_text(ev)}. CSV: the drawn series "
-                      "(kind 'series') and events (kind 'event', strain of the peak).")
+                      "phase compacts it (the paper's Figs. 4c and 4g). Middle: the size of every "
+                      "stick-slip event (drops after the first, above 0.5% of the peak); bottom: its "
+                      f"interval in strain to the previous event. {'; '.join(notes)}; {_grid_text(ev)}. "
+                      "CSV: the drawn series (kind 'series') and events (kind 'event', strain of the peak).")
 
 
 ALL = (steady, stress_strain, compactivity, iv_stress_strain, iv_compactivity, localization, stick_slip,

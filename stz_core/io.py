@@ -115,11 +115,7 @@ def write_run(
         write_netcdf(result, tmp / results.RUN_NETCDF, scenario=scenario, preset=preset)
         write_json(tmp / results.RUN_SUMMARY, summary(result, scenario=scenario, preset=preset))
         if figures:
-            title = scenario or "custom run"
-            run_figures(
-                tmp, result.series, result.y, result.chi, float(result.params["thickness"]),
-                title, figure_formats,
-            )
+            run_figures(tmp, result, scenario=scenario, preset=preset, formats=figure_formats)
     return Path(out_dir)
 
 

@@ -1,31 +1,57 @@
 """Figures of runs and steady states.
 
 Uses matplotlib's object API (no pyplot state), so figures can be drawn from
-worker threads, with one style and deterministic file metadata.
+worker threads, with one style (:data:`STYLE`, :data:`CASE_STYLE`, shared by
+the CLI, the report and the tutorial) and files whose bytes depend only on
+what is drawn: fixed SVG ids (``svg.hashsalt``), text kept as text in SVGs,
+no dates or versions in the metadata.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+#: matplotlib settings of every figure of the project (also applied when saving).
 STYLE = {
     "font.size": 9.0,
     "axes.grid": True,
     "grid.alpha": 0.3,
     "lines.linewidth": 1.2,
     "svg.hashsalt": "stz-gouge",
+    "svg.fonttype": "none",
 }
-CASE_COLOURS = {
-    "frictionless-unvibrated": "#1f77b4",
-    "frictionless-vibrated": "#2ca02c",
-    "frictional-unvibrated": "#d62728",
-    "frictional-vibrated": "#ff7f0e",
+#: One look per case of the paper (friction and vibration on or off), for lines
+#: and markers alike: colour, marker, marker size and fill.  The markers differ
+#: in shape and size and the larger ones are open, so that where two cases
+#: coincide (e.g. frictionless and frictional without vibration at low rates in
+#: Fig. 2) both stay visible.
+CASE_STYLE: dict[str, dict[str, object]] = {
+    "frictionless-unvibrated": {"color": "#1f77b4", "marker": "o", "ms": 6.5, "fill": "none"},
+    "frictionless-vibrated": {"color": "#2ca02c", "marker": "s", "ms": 5.0, "fill": "none"},
+    "frictional-unvibrated": {"color": "#d62728", "marker": "x", "ms": 4.0, "fill": "full"},
+    "frictional-vibrated": {"color": "#ff7f0e", "marker": ".", "ms": 3.5, "fill": "full"},
 }
+#: The colours alone (kept for callers that draw lines only).
+CASE_COLOURS = {case: str(s["color"]) for case, s in CASE_STYLE.items()}
+
+
+def case_markers(case: str) -> dict[str, object]:
+    """Keyword arguments of ``Axes.plot`` for one case drawn as markers only."""
+    s = CASE_STYLE[case]
+    kw: dict[str, object] = {"linestyle": "none", "marker": s["marker"], "ms": s["ms"], "color": s["color"]}
+    if s["fill"] == "none":
+        kw["markerfacecolor"] = "none"
+    return kw
+
+
+def case_line(case: str) -> dict[str, object]:
+    """Keyword arguments of ``Axes.plot`` for one case drawn as a line."""
+    return {"color": CASE_STYLE[case]["color"]}
 
 
 def new_figure(width: float = 5.0, height: float = 3.4) -> Figure:
@@ -40,7 +66,10 @@ def new_figure(width: float = 5.0, height: float = 3.4) -> Figure:
 
 
 def save(fig: Figure, path: Path) -> None:
-    """Save with metadata that does not change from run to run."""
+    """Save with metadata that does not change from run to run and, for SVG,
+    ids from the fixed salt (not from the process's random state)."""
+    import matplotlib
+
     path = Path(path)
     meta: dict[str, str | None]
     if path.suffix == ".svg":
@@ -49,7 +78,8 @@ def save(fig: Figure, path: Path) -> None:
         meta = {"CreationDate": None, "ModDate": None, "Creator": None, "Producer": None}
     else:
         meta = {"Software": None}
-    fig.savefig(path, metadata=meta)
+    with matplotlib.rc_context(STYLE):
+        fig.savefig(path, metadata=meta)
 
 
 def stress_strain(ax, strain: np.ndarray, stress: np.ndarray, label: str | None = None, **kw) -> None:
@@ -59,66 +89,151 @@ def stress_strain(ax, strain: np.ndarray, stress: np.ndarray, label: str | None 
     ax.set_ylabel("shear stress (MPa)")
 
 
-def chi_map(fig: Figure, ax, strain: np.ndarray, y: np.ndarray, chi: np.ndarray, thickness: float) -> None:
-    """Compactivity over (y / L, strain), as the paper's Fig. 4."""
+def chi_map(fig: Figure, ax, strain: np.ndarray, y: np.ndarray, chi: np.ndarray, thickness: float,
+            **kw) -> None:
+    """Compactivity over (y / L, strain), as the paper's Fig. 4 (no grid lines
+    over the image)."""
     mesh = ax.pcolormesh(
-        np.asarray(y) / thickness, strain, chi, shading="nearest", cmap="viridis", rasterized=True
+        np.asarray(y) / thickness, strain, chi, shading="nearest", cmap="viridis", rasterized=True, **kw
     )
+    ax.grid(False)
     ax.set_xlabel("y / L")
     ax.set_ylabel("imposed shear strain")
     fig.colorbar(mesh, ax=ax, label="compactivity chi")
 
 
+def localization_reference(ax, window: float) -> None:
+    """The uniform-flow value of the localization fraction (the window's share
+    of the layer, ``band_window``) as a dashed line."""
+    ax.axhline(window, color="0.4", ls="--", lw=0.8, label=f"uniform flow (w/L = {window:g})")
+
+
+def localization_definition(window: float) -> str:
+    """What the localization fraction is, in one line."""
+    return (f"share of the plastic flow in a window of width {window:g} L "
+            "centred on the peak plastic strain rate")
+
+
+def _g(value: object) -> str:
+    """A number to 4 significant digits, exponents without padding (4.46e9)."""
+    text = format(float(value), ".4g")  # type: ignore[arg-type]
+    return text.replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def episode_text(loading) -> list[str]:
+    """The vibration episodes of a loading history, read back from its rho
+    schedule (trapezoids in imposed strain): ``rho* 0.0005 at strain 0.5-1.5``."""
+    from .loading import strain_at_time
+
+    if loading is None:
+        return []
+    times, values = loading.rho.times, loading.rho.values
+    out = []
+    for i in range(1, len(times) - 3, 4):  # background knot, then four knots per episode
+        start, end = (strain_at_time(loading.strain_rate, t, accumulated=True)
+                      for t in (times[i], times[i + 3]))
+        out.append(f"rho* {_g(values[i + 1])} at strain {_g(start)}-{_g(end)}")
+    return out
+
+
+def run_subtitle(params: Mapping[str, object], *, scenario: str | None, preset: str | None,
+                 loading=None) -> str:
+    """The parameters that matter for reading a run's figure, and every value
+    that differs from the scenario under its preset (a sweep point's swept
+    values, ``--set`` overrides)."""
+    from .registry import DEFAULT_PRESET, REGISTRY, ParameterError, resolve
+    from .scenarios import get
+
+    name = DEFAULT_PRESET if preset is None else preset
+    k = float(params["machine_stiffness"])  # type: ignore[arg-type]
+    parts = [
+        f"preset {name}",
+        f"p = {_g(float(params['pressure']) / 1e6)} MPa",  # type: ignore[arg-type]
+        f"imposed rate {_g(params['strain_rate'])}/s",
+        f"N = {int(params['n_cells'])}",  # type: ignore[call-overload]
+        "k = rigid" if k == 0.0 else f"k = {_g(k)} Pa/m",
+    ]
+    lines = [", ".join(parts)]
+    episodes = episode_text(loading)
+    if episodes:
+        lines.append("vibration: " + "; ".join(episodes))
+    try:
+        base = get(scenario).params(preset=preset) if scenario else resolve(preset)
+    except ParameterError:
+        base = {}
+    changed = [n for n in REGISTRY if n in base and params.get(n) != base[n]]
+    if changed:
+        text = ", ".join(f"{n} = {params[n] if isinstance(params[n], str) else _g(params[n])}"
+                         for n in changed)
+        lines.append("set: " + text)
+    return "\n".join(lines)
+
+
+def _titles(fig: Figure, title: str, subtitle: str) -> None:
+    fig.suptitle(title, fontsize=10)
+    fig.text(0.5, 0.0, subtitle, ha="center", va="bottom", fontsize=7, color="0.25",
+             transform=fig.transFigure)
+
+
 def run_figures(
     out_dir: Path,
-    series: dict[str, np.ndarray],
-    y: np.ndarray,
-    chi: np.ndarray,
-    thickness: float,
-    title: str,
+    result,
+    *,
+    scenario: str | None = None,
+    preset: str | None = None,
     formats: Sequence[str] = ("png",),
 ) -> list[Path]:
-    """The run's stress-strain, compactivity-map and localization figures."""
+    """The run's stress-strain, compactivity-map and localization figures,
+    titled with the scenario and subtitled with :func:`run_subtitle`."""
+    series = result.series
+    thickness = float(result.params["thickness"])
+    window = float(result.params["band_window"])
+    title = scenario or "custom run"
+    subtitle = run_subtitle(result.params, scenario=scenario, preset=preset, loading=result.loading)
+    extra = 0.16 * (subtitle.count("\n") + 1)
     paths: list[Path] = []
     strain = series["strain"]
-    fig = new_figure()
+
+    def written(fig: Figure, name: str) -> None:
+        fig.get_layout_engine().set(rect=(0.0, extra / fig.get_figheight(), 1.0,
+                                          1.0 - extra / fig.get_figheight()))
+        _titles(fig, title, subtitle)
+        for fmt in formats:
+            paths.append(out_dir / f"{name}.{fmt}")
+            save(fig, paths[-1])
+
+    fig = new_figure(5.5, 3.6 + extra)
     ax = fig.add_subplot()
     stress_strain(ax, strain, series["shear_stress"], color="k")
-    ax.set_title(title)
-    for fmt in formats:
-        paths.append(out_dir / f"stress-strain.{fmt}")
-        save(fig, paths[-1])
-    fig = new_figure(5.0, 4.0)
+    written(fig, "stress-strain")
+    fig = new_figure(5.5, 4.2 + extra)
     ax = fig.add_subplot()
-    chi_map(fig, ax, strain, y, chi, thickness)
-    ax.set_title(title)
-    for fmt in formats:
-        paths.append(out_dir / f"compactivity.{fmt}")
-        save(fig, paths[-1])
-    fig = new_figure()
+    chi_map(fig, ax, strain, result.y, result.chi, thickness)
+    written(fig, "compactivity")
+    fig = new_figure(5.5, 3.6 + extra)
     ax = fig.add_subplot()
-    ax.plot(strain, series["localization_fraction"], color="k")
+    ax.plot(strain, series["localization_fraction"], color="k", label="run")
+    localization_reference(ax, window)
     ax.set_ylim(0.0, 1.05)
     ax.set_xlabel("imposed shear strain")
     ax.set_ylabel("localization fraction")
-    ax.set_title(title)
-    for fmt in formats:
-        paths.append(out_dir / f"localization.{fmt}")
-        save(fig, paths[-1])
+    ax.set_title(localization_definition(window), fontsize=7.5)
+    ax.legend(fontsize=7, loc="lower right")
+    written(fig, "localization")
     return paths
 
 
 def steady_figure(path: Path, rows: Sequence[dict[str, object]], title: str = "") -> None:
-    """chi_ss and mu_ss against strain rate, one colour per case (Fig. 2)."""
+    """chi_ss and mu_ss against strain rate, one marker style per case (Fig. 2)."""
     fig = new_figure(5.0, 5.5)
     ax_chi, ax_mu = fig.subplots(2, 1, sharex=True)
-    for case, colour in CASE_COLOURS.items():
+    for case in CASE_STYLE:
         pts = [r for r in rows if r["case"] == case]
         if not pts:
             continue
         g = np.array([float(r["strain_rate"]) for r in pts])  # type: ignore[arg-type]
-        ax_chi.semilogx(g, [r["chi"] for r in pts], ".", ms=3, color=colour, label=case)
-        ax_mu.semilogx(g, [r["mu"] for r in pts], ".", ms=3, color=colour, label=case)
+        ax_chi.semilogx(g, [r["chi"] for r in pts], label=case, **case_markers(case))
+        ax_mu.semilogx(g, [r["mu"] for r in pts], label=case, **case_markers(case))
     ax_chi.set_ylabel("steady compactivity chi_ss")
     ax_mu.set_ylabel("steady stress ratio mu_ss")
     ax_mu.set_xlabel("strain rate (1/s)")
