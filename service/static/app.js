@@ -1,7 +1,12 @@
 "use strict";
 // The service's page: plain JavaScript on the JSON API, no build step.
 const $ = (id) => document.getElementById(id);
-const state = { parameters: [], scenarios: {}, source: null, current: null, compare: new Map() };
+const state = {
+  parameters: [], scenarios: {}, presets: {}, defaultPreset: "table1", source: null, current: null,
+  compare: new Map(), next: null, shown: 0,
+};
+// Runs listed per page of the past-runs table (the API allows up to 100); `?page_size=N` changes it.
+const PAGE_SIZE = Math.min(100, Math.max(1, Number(new URLSearchParams(location.search).get("page_size")) || 50));
 const SVG_NS = "http://www.w3.org/2000/svg";
 // Colours of the overlaid runs, in the order they were picked.
 const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2"];
@@ -19,6 +24,9 @@ async function api(path, options) {
 }
 
 function fmt(v) { return typeof v === "number" ? String(Number(v.toPrecision(6))) : String(v); }
+// A measured number to 4 significant digits ("—" when there is none).
+function num(v, scale = 1) { return typeof v === "number" && Number.isFinite(v) ? String(Number((v * scale).toPrecision(4))) : "—"; }
+function unitText(unit) { return unit && unit !== "1" ? unit : ""; }
 
 function errorText(body) {
   if (!body) return "request failed";
@@ -39,9 +47,16 @@ function buildForm() {
       box.appendChild(head);
     }
     const label = document.createElement("label");
-    label.title = `${p.description}; allowed ${p.range}` + (p.service_maximum != null ? `, service limit ${p.service_maximum}` : "");
+    label.className = "field";
+    const allowed = `allowed ${p.range}` + (p.service_maximum != null ? `, here at most ${p.service_maximum}` : "");
+    label.title = `${p.description}; ${allowed}`;
     const name = document.createElement("span");
-    name.innerHTML = `${p.name} <span class="unit">${p.unit && p.unit !== "1" ? "(" + p.unit + ")" : ""}</span>`;
+    name.className = "field-name";
+    name.textContent = p.name + (p.symbol && p.symbol !== p.name ? ` (${p.symbol})` : "");
+    const unit = document.createElement("span");
+    unit.className = "unit";
+    unit.textContent = unitText(p.unit) ? ` in ${p.unit}` : (p.kind === "choice" ? "" : " (dimensionless)");
+    name.appendChild(unit);
     label.appendChild(name);
     let input;
     if (p.kind === "choice") {
@@ -66,17 +81,39 @@ function buildForm() {
     input.id = "param-" + p.name;
     input.dataset.kind = p.kind;
     label.appendChild(input);
+    const help = document.createElement("span");
+    help.className = "field-help";
+    help.id = "help-" + p.name;
+    help.textContent = `${p.description}; ${allowed}`;
+    label.appendChild(help);
     box.appendChild(label);
   }
   showPlaceholders();
 }
 
+// Values of a run before any override: registry defaults, then the preset, then the scenario's
+// settings (the order of stz_core.registry.resolve).
+function baseValues(scenarioName, presetName) {
+  const preset = state.presets[presetName || state.defaultPreset];
+  const sc = state.scenarios[scenarioName || ""];
+  const values = {};
+  for (const p of state.parameters) values[p.name] = p.default;
+  return Object.assign(values, preset ? preset.values : {}, sc ? sc.settings : {});
+}
+
+function differs(a, b) {
+  return typeof a === "number" && typeof b === "number" ? Math.abs(a - b) > 1e-12 * Math.max(Math.abs(a), Math.abs(b)) : a !== b;
+}
+
 function showPlaceholders() {
   const sc = state.scenarios[$("scenario").value];
+  const preset = state.presets[$("preset").value || state.defaultPreset];
   $("scenario-description").textContent = sc ? sc.description : "";
+  $("preset-description").textContent = preset ? `Preset ${preset.name}: ${preset.description}` : "";
+  const values = baseValues($("scenario").value, $("preset").value);
   for (const p of state.parameters) {
     const input = $("param-" + p.name);
-    const value = sc ? sc.parameters[p.name] : p.default;
+    const value = values[p.name];
     if (input.tagName === "SELECT") input.options[0].textContent = `(keep: ${value})`;
     else input.placeholder = fmt(value);
   }
@@ -94,9 +131,14 @@ function formRequest() {
   return request;
 }
 
+function showMessage(text, isError) {
+  $("submit-message").textContent = text;
+  $("submit-message").className = isError ? "error" : "";
+}
+
 async function submitRun(event) {
   event.preventDefault();
-  $("submit-message").textContent = "submitting…";
+  showMessage("submitting…", false);
   const r = await api("/runs", {
     method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(formRequest()),
   });
@@ -137,6 +179,61 @@ function showRun(run) {
   }
 }
 
+function factRow(body, key, label, value) {
+  const tr = document.createElement("tr");
+  tr.dataset.key = key;
+  const th = document.createElement("th");
+  th.textContent = label;
+  const td = document.createElement("td");
+  td.textContent = value;
+  tr.appendChild(th);
+  tr.appendChild(td);
+  body.appendChild(tr);
+}
+
+function showDetails(run) {
+  // the whole-run diagnostics of a succeeded run and its parameters that differ from table1
+  if (!run.parameters) return;
+  $("run-details").hidden = false;
+  const presetName = run.preset || state.defaultPreset;
+  const preset = state.presets[presetName];
+  $("run-preset").textContent = `scenario ${run.scenario || "(none)"}, preset ${presetName}` +
+    (run.preset ? "" : " (the default)") + (preset && preset.description ? `: ${preset.description}` : "");
+  const pbody = $("run-parameters").querySelector("tbody");
+  pbody.textContent = "";
+  const table1 = baseValues("", "table1");
+  for (const p of state.parameters) {
+    const value = run.parameters[p.name];
+    if (!differs(value, table1[p.name])) continue;
+    const tr = document.createElement("tr");
+    tr.dataset.param = p.name;
+    for (const text of [p.name, fmt(value), fmt(table1[p.name]), unitText(p.unit)]) {
+      const td = document.createElement("td");
+      td.textContent = text;
+      tr.appendChild(td);
+    }
+    tr.title = p.description;
+    pbody.appendChild(tr);
+  }
+  const dbody = $("run-diagnostics").querySelector("tbody");
+  dbody.textContent = "";
+  const d = run.diagnostics;
+  if (!d) {
+    factRow(dbody, "none", "diagnostics", run.status === "succeeded" ? "not recorded" : "when the run has succeeded");
+    return;
+  }
+  const sizes = (d.event_sizes || []).filter((v) => typeof v === "number");
+  factRow(dbody, "peak_stress", "peak stress", `${num(d.peak_stress, 1e-6)} MPa at strain ${num(d.strain_at_peak)}`);
+  factRow(dbody, "steady_stress", "steady stress (last 20 % of the strain)", `${num(d.steady_stress, 1e-6)} MPa`);
+  factRow(dbody, "stick_slip_events", "stick-slip events (drops after the first)", String(d.stick_slip_events));
+  factRow(dbody, "mean_event_size", "mean stress drop of the events",
+    d.stick_slip_events ? `${num(d.mean_event_size, 1e-6)} MPa (${num(Math.min(...sizes), 1e-6)} to ${num(Math.max(...sizes), 1e-6)} MPa)` : "—");
+  factRow(dbody, "recurrence_strain", "recurrence of the events", d.recurrence_strain == null ? "—" : `${num(d.recurrence_strain)} in strain`);
+  factRow(dbody, "final_localization_fraction", "final localization fraction",
+    `${num(d.final_localization_fraction)} (uniform flow: ${fmt(run.parameters.band_window)})`);
+  factRow(dbody, "final_band_width", "final band width", `${num(d.final_band_width, 1e3)} mm`);
+}
+
 function updateRun(run) {
   $("run-status").textContent = run.status;
   $("run-error").textContent = run.error || "";
@@ -145,6 +242,7 @@ function updateRun(run) {
   $("cancel-button").hidden = !(run.status === "queued" || run.status === "running");
   const figs = $("figures");
   const downloads = $("downloads");
+  showDetails(run);
   if (run.links && run.status === "succeeded") {
     figs.textContent = "";
     for (const name of ["stress-strain", "compactivity", "localization"]) {
@@ -175,11 +273,31 @@ async function cancelRun() {
 }
 
 async function refreshRuns() {
-  const r = await api("/runs?limit=50");
+  // the newest page; older ones are appended by "Load older runs" (the list's `next` link)
+  const r = await api(`/runs?limit=${PAGE_SIZE}`);
   if (!r.ok) return;
+  $("runs-body").textContent = "";
+  state.shown = 0;
+  appendRuns(r.body);
+}
+
+async function loadMore() {
+  if (!state.next) return;
+  const r = await api(state.next);
+  if (r.ok) appendRuns(r.body);
+}
+
+function setParameters(run) {
+  // the values of a run that differ from its scenario under its preset (what the request set)
+  const base = baseValues(run.scenario, run.preset);
+  return state.parameters.filter((p) => run.parameters && differs(run.parameters[p.name], base[p.name]))
+    .map((p) => `${p.name}=${fmt(run.parameters[p.name])}`).join(", ");
+}
+
+function appendRuns(page) {
   const body = $("runs-body");
-  body.textContent = "";
-  for (const run of r.body.items) {
+  for (const run of page.items) {
+    if (body.querySelector(`tr[data-run='${run.id}']`)) continue; // listed already (a run came in meanwhile)
     const tr = document.createElement("tr");
     tr.className = "clickable";
     tr.dataset.run = run.id;
@@ -195,7 +313,8 @@ async function refreshRuns() {
     pick.appendChild(box);
     tr.appendChild(pick);
     const created = new Date(run.timings.created_at * 1000).toLocaleString();
-    const cells = [created, run.id.slice(0, 8), run.scenario || "(custom)", run.status,
+    const cells = [created, run.id.slice(0, 8), run.scenario || "(custom)",
+      run.preset || `${state.defaultPreset} (default)`, setParameters(run), run.status,
       `${Math.round(100 * run.progress)} %`, run.timings.run_time_s != null ? run.timings.run_time_s.toFixed(2) + " s" : ""];
     for (const c of cells) {
       const td = document.createElement("td");
@@ -204,7 +323,12 @@ async function refreshRuns() {
     }
     tr.addEventListener("click", () => showRun(run));
     body.appendChild(tr);
+    state.shown += 1;
   }
+  state.next = page.next;
+  $("load-more").hidden = !page.next;
+  $("runs-count").textContent = `${body.children.length} of ${page.total} runs shown`;
+  document.body.dataset.runsShown = String(body.children.length);
 }
 
 // --- comparing runs ---------------------------------------------------------
@@ -364,7 +488,9 @@ async function init() {
   const keep = document.createElement("option");
   keep.value = ""; keep.textContent = `(default: ${params.body.default_preset})`;
   $("preset").appendChild(keep);
+  state.defaultPreset = params.body.default_preset;
   for (const p of params.body.presets) {
+    state.presets[p.name] = p;
     const o = document.createElement("option");
     o.value = p.name; o.textContent = p.name; o.title = p.description;
     $("preset").appendChild(o);
@@ -372,7 +498,14 @@ async function init() {
   if (health.ok) $("health").textContent = `${health.body.workers} workers (${health.body.backend}), ${health.body.queued} queued`;
   buildForm();
   $("scenario").addEventListener("change", showPlaceholders);
+  $("preset").addEventListener("change", showPlaceholders);
   $("run-form").addEventListener("submit", submitRun);
+  // the browser refuses out-of-range fields before submitting: say so, in place of the last message
+  $("run-form").addEventListener("invalid", (e) => {
+    showMessage(`refused by the form: ${e.target.name}: ${e.target.validationMessage}`, true);
+  }, true);
+  $("run-form").addEventListener("input", () => showMessage("", false));
+  $("load-more").addEventListener("click", loadMore);
   $("cancel-button").addEventListener("click", cancelRun);
   $("refresh").addEventListener("click", refreshRuns);
   $("compare-clear").addEventListener("click", clearComparison);
