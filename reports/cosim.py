@@ -23,7 +23,7 @@ from pathlib import Path
 from stz_core import plotting
 from stz_core.registry import resolve
 
-from .figures import FigureInfo, _save, write_table
+from .figures import FigureInfo, _save, rounded, write_table
 
 #: Grid of the co-simulated gouge (coarser than the report's runs: the light block
 #: needs steps of 5e-7 s).
@@ -80,7 +80,7 @@ def cosim_figure(preset: str, folder: Path, stop_time: float | None = None) -> F
     colours = {"light": "k", "heavy": "#d62728"}
     rows = []
     for name, res in runs.items():
-        s = res.series
+        s = {c: rounded(res.series[c]) for c in _COLUMNS}  # drawn as the CSV stores them
         lv = res.loader_values
         label = f"{name} block ({lv['block_mass']:.2g} kg/m^2)"
         ax1.plot(s["load_position"] * 1e3, s["shear_stress"] / 1e6, color=colours[name], lw=0.9, label=label)
