@@ -29,6 +29,7 @@ import errno
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import stat
@@ -116,6 +117,48 @@ def _legacy_run(folder: Path) -> bool:
     return isinstance(s, dict) and "parameters" in s and ("code_version" in s or s.get("stub") is True)
 
 
+#: Figure formats a result folder may hold (what ``plotting.save`` writes).
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+def _figures(stems: Sequence[str]) -> frozenset[str]:
+    return frozenset(f"{s}.{fmt}" for s in stems for fmt in FIGURE_FORMATS)
+
+
+#: The names a result folder of each kind may hold at its top level besides the marker
+#: (a sweep's point folders are matched by :data:`_POINT`).
+KIND_FILES: dict[str, frozenset[str]] = {
+    RUN: frozenset(RUN_DATA_FILES) | _figures(RUN_FIGURES),
+    STEADY: frozenset({STEADY_TABLE}) | _figures((STEADY_FIGURE,)),
+    SWEEP: frozenset({SWEEP_INDEX}),
+    COSIM: frozenset({COSIM_TABLE, COSIM_INFO}) | _figures((COSIM_FIGURE,)),
+}
+_POINT = re.compile(r"point-\d{4,}\Z")
+
+
+def foreign_entry(folder: Path, kind: str) -> str | None:
+    """The first entry of ``folder`` (relative path) that a result of ``kind``
+    does not write, or None when it holds nothing else (so replacing it loses
+    nothing of the user's).  Only regular files of the kind's names, its marker
+    and, in a sweep, point folders that are runs by the same rule, count."""
+    folder = Path(folder)
+    try:
+        entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    except FileNotFoundError:  # moved away meanwhile by a concurrent writer of the same result
+        return None
+    allowed = KIND_FILES[kind] | {MARKER}
+    for entry in entries:
+        if entry.is_file(follow_symlinks=False) and entry.name in allowed:
+            continue
+        if kind == SWEEP and _POINT.match(entry.name) and entry.is_dir(follow_symlinks=False):
+            inner = foreign_entry(Path(entry.path), RUN)
+            if inner is None:
+                continue
+            return f"{entry.name}/{inner}"
+        return entry.name + ("/" if entry.is_dir(follow_symlinks=False) else "")
+    return None
+
+
 def kind_of(folder: Path) -> str | None:
     """The kind of result ``folder`` is, or None if it is not a result of this program."""
     folder = Path(folder)
@@ -196,7 +239,12 @@ def _refusal(target: Path, kind: str) -> str | None:
                     "a report replaces only a previous report's files: choose another folder")
         return f"output folder '{target}' is a {found} result; a report is not written into it"
     if found == kind:
-        return None
+        extra = foreign_entry(target, kind)
+        if extra is None:
+            return None
+        return (f"output folder '{target}' holds a previous {kind} result and also '{extra}', which a "
+                f"{kind} result does not hold; it would be lost by replacing the folder: move it or choose "
+                "another folder")
     if found is not None:
         return (f"output folder '{target}' holds a {found} result, not a {kind} result; "
                 "remove it or choose another folder")
@@ -377,6 +425,9 @@ def result_folder(target: Path, kind: str, *, keep_existing: bool = False) -> It
         tmp = _temp_folder(target, "new")
         try:
             yield tmp
+            stray = foreign_entry(tmp, kind)
+            if stray is not None:  # the rule above would refuse to replace this folder later
+                raise ValueError(f"a {kind} result folder holds only its own files, not '{stray}'")
             write_marker(tmp, kind)
             reason = _refusal(target, kind)
             if reason is not None:

@@ -85,9 +85,9 @@ def test_out_file_is_refused_and_the_file_kept(tmp_path, capsys, args):
 def test_a_previous_result_of_the_same_kind_is_replaced_of_another_kind_refused(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", "r100-frictional-unvibrated", *TINY, "--out", str(out)]) == 0
-    (out / "stale.txt").write_text("left by an older run\n")
+    (out / "stress-strain.svg").write_text("a figure format this run did not write\n")
     assert main(["run", "r10-frictional-unvibrated", *TINY, "--out", str(out)]) == 0
-    assert not (out / "stale.txt").exists()  # replaced whole
+    assert not (out / "stress-strain.svg").exists()  # replaced whole (a user's file is refused instead)
     assert "r10-frictional-unvibrated" in (out / "summary.json").read_text()
     capsys.readouterr()
     assert main(["steady", "--rates", "1,100", "--out", str(out)]) == 2

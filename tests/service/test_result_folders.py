@@ -150,15 +150,15 @@ def test_refusals(tmp_path):
 def test_a_folder_appears_whole_or_not_at_all(tmp_path):
     target = tmp_path / "out"
     with results.result_folder(target, results.COSIM) as tmp:
-        (tmp / "a.txt").write_text("1")
-    assert sorted(p.name for p in target.iterdir()) == ["a.txt", results.MARKER]
+        (tmp / results.COSIM_TABLE).write_text("1")
+    assert sorted(p.name for p in target.iterdir()) == sorted([results.COSIM_TABLE, results.MARKER])
     with pytest.raises(RuntimeError), results.result_folder(target, results.COSIM) as tmp:
-        (tmp / "b.txt").write_text("2")
+        (tmp / results.COSIM_INFO).write_text("2")
         raise RuntimeError("failed half way")
-    assert sorted(p.name for p in target.iterdir()) == ["a.txt", results.MARKER]
+    assert sorted(p.name for p in target.iterdir()) == sorted([results.COSIM_TABLE, results.MARKER])
     with results.result_folder(target, results.COSIM) as tmp:
-        (tmp / "b.txt").write_text("2")
-    assert sorted(p.name for p in target.iterdir()) == ["b.txt", results.MARKER]
+        (tmp / results.COSIM_INFO).write_text("2")
+    assert sorted(p.name for p in target.iterdir()) == sorted([results.COSIM_INFO, results.MARKER])
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
 
