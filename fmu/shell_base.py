@@ -537,8 +537,8 @@ def _same_kind(name: str, value: Any, current: Any) -> None:
 
 
 # ---------------------------------------------------------------- process exit
-#: finalizePythonInterpreter of every loaded binary this module has seen, by path.
-_RELEASERS: dict[str, Any] = {}
+#: Paths of the loaded binaries this module has seen (their exit guard runs at Python's exit).
+_RELEASERS: set[str] = set()
 
 
 def guard_process_exit(resources: str | None, model_identifier: str, folder: str = "linux64") -> None:
@@ -548,34 +548,50 @@ def guard_process_exit(resources: str | None, model_identifier: str, folder: str
 
     The binary keeps its interpreter owner in a static ``shared_ptr`` and also
     resets it from a library destructor (``finalizePythonInterpreter``).  The
-    library is never unloaded (it has GNU unique symbols), so at process exit
-    the C++ static destructor runs first and frees the owner, and the library
-    destructor then resets the freed pointer again: a write into freed heap,
-    seen as "corrupted double-linked list" in later exit handlers.  Calling
-    ``finalizePythonInterpreter`` from Python's own exit (which runs before the
-    C exit handlers) empties the pointer first, so both later resets do
-    nothing.  In a Python host the owner does nothing (the interpreter is the
-    host's), so this changes no behaviour.  It is skipped where pythonfmu may
-    have started the interpreter itself (``sys.orig_argv`` is empty there):
-    there the owner must finalize it.
+    first copy of a binary is never unloaded (it has GNU unique symbols), so at
+    process exit the C++ static destructor runs first and frees the owner, and
+    the library destructor then resets the freed pointer again: a write into
+    freed heap, seen as "corrupted double-linked list" in later exit handlers.
+    Calling ``finalizePythonInterpreter`` from Python's own exit (which runs
+    before the C exit handlers) empties the pointer first, so both later resets
+    do nothing.  In a Python host the owner does nothing (the interpreter is
+    the host's), so this changes no behaviour.  It is skipped where pythonfmu
+    may have started the interpreter itself (``sys.orig_argv`` is empty
+    there): there the owner must finalize it.
+
+    Only the paths are recorded here; the binary is looked up again at exit
+    (:func:`_release_interpreter_owners`), because a further copy of the same
+    FMU (extracted twice, each copy freed with ``freeLibrary``) binds its
+    unique symbols to the first copy and *is* unmapped when freed: calling a
+    function pointer taken from it then jumps into unmapped memory.
     """
     if not sys.platform.startswith("linux") or not getattr(sys, "orig_argv", None) or not resources:
         return
     path = os.path.join(os.path.dirname(os.path.normpath(resources)), "binaries", folder,
                         f"{model_identifier}.so")
-    if path in _RELEASERS:
+    if path in _RELEASERS or _loaded_release(path) is None:  # not the binary running this code
         return
-    try:  # the binary that is running this code, already loaded by the host
-        release = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW).finalizePythonInterpreter
-    except (OSError, AttributeError):
-        return
-    release.argtypes = []
-    release.restype = None
     if not _RELEASERS:
         atexit.register(_release_interpreter_owners)
-    _RELEASERS[path] = release
+    _RELEASERS.add(path)
+
+
+def _loaded_release(path: str) -> Any:
+    """``finalizePythonInterpreter`` of the binary at ``path`` if it is loaded
+    now (``RTLD_NOLOAD`` never loads one), else None."""
+    try:
+        release = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW).finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return None
+    release.argtypes = []
+    release.restype = None
+    return release
 
 
 def _release_interpreter_owners() -> None:
-    for release in _RELEASERS.values():
-        release()
+    """At Python's exit: empty the interpreter owner of every recorded binary
+    that is still loaded; copies unloaded meanwhile are skipped."""
+    for path in sorted(_RELEASERS):
+        release = _loaded_release(path)
+        if release is not None:
+            release()
