@@ -29,6 +29,16 @@ class PremiseAbsentError(Exception):
     reproduced, never as a pass."""
 
 
+class UnderResolvedError(Exception):
+    """A band claim on a run whose band is narrower than
+    :data:`reports.criteria.MIN_BAND_CELLS` cells: the grid, not the model, sets
+    the band there, so the claim is UNDER-RESOLVED at this grid (not reproduced)."""
+
+
+#: The words of the claims table.  Only PASS counts as reproduced.
+PASS, FAIL, NA, INDETERMINATE, UNDER_RESOLVED = "PASS", "FAIL", "N/A", "INDETERMINATE", "UNDER-RESOLVED"
+
+
 @dataclass(frozen=True)
 class Claim:
     """One claim of the paper and how this project tests it."""
@@ -47,6 +57,14 @@ class Verdict:
     key: str
     value: str
     passed: bool | None  # None: N/A, premise absent or not evaluable (the value says which)
+    #: PASS, FAIL, N/A, INDETERMINATE or UNDER-RESOLVED; derived from ``passed`` when not given.
+    status: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.status:
+            object.__setattr__(self, "status", NA if self.passed is None else (PASS if self.passed else FAIL))
+        if self.status != PASS and self.passed:
+            raise ValueError(f"a {self.status} verdict cannot count as passed")
 
 
 CLAIMS: list[Claim] = []
@@ -66,8 +84,24 @@ def claim(key: str, section: str, statement: str, criterion: str) -> Callable:
 
 
 def _s(ev: Evidence, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Strain and stress at the output samples (for means over strain windows)."""
     r = ev.runs[name]
     return r.series["strain"], r.series["shear_stress"]
+
+
+def _d(ev: Evidence, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Strain and stress on which stress drops are measured: the integrator's
+    accepted steps (``RunResult.steps``) where the run has them, so that a drop's
+    peak and trough are not cut by the output grid; the output samples where no
+    step record exists (e.g. a run recorded through an FMU)."""
+    return _drop_series(ev.runs[name])
+
+
+def _drop_series(r: object) -> tuple[np.ndarray, np.ndarray]:
+    steps = getattr(r, "steps", None)
+    if steps:
+        return np.asarray(steps["strain"]), np.asarray(steps["shear_stress"])
+    return r.series["strain"], r.series["shear_stress"]  # type: ignore[attr-defined]
 
 
 def _lf(ev: Evidence, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -88,7 +122,40 @@ def _steady_at(ev: Evidence, case: str, rate: float) -> tuple[float, float]:
 
 
 def _events(ev: Evidence, name: str) -> list[float]:
-    return cr.stick_slip_events(*_s(ev, name))
+    return cr.stick_slip_events(*_d(ev, name))
+
+
+def _band_cells(ev: Evidence, name: str, at: float | None = None) -> tuple[float, float]:
+    """(band width in cells, localization fraction) of run ``name``: the tail
+    means, or the values at the output sample nearest to strain ``at``."""
+    r = ev.runs[name]
+    e, lf, w = r.series["strain"], r.series["localization_fraction"], r.series["band_width"]
+    if at is None:
+        width, frac = cr.tail_mean(e, w), cr.tail_mean(e, lf)
+    else:
+        i = int(np.argmin(np.abs(e - at)))
+        width, frac = float(w[i]), float(lf[i])
+    return cr.band_cells(width, float(r.params["thickness"]), int(r.params["n_cells"])), frac
+
+
+def _early_peak(ev: Evidence, name: str, end: float = 1.0) -> float:
+    """Strain at which the localization fraction of run ``name`` is largest for strains <= ``end``."""
+    e, lf = _lf(ev, name)
+    sel = e <= end
+    return float(e[sel][int(np.argmax(lf[sel]))])
+
+
+def _require_resolved(ev: Evidence, names: Sequence[str], at: Sequence[float | None] | None = None) -> None:
+    """Raise :class:`UnderResolvedError` if a run in ``names`` carries a band (fraction
+    >= SOME_BAND where the claim reads it: at the end, or at the strains ``at``)
+    narrower than :data:`reports.criteria.MIN_BAND_CELLS` cells."""
+    narrow = []
+    for i, name in enumerate(names):
+        cells, frac = _band_cells(ev, name, None if at is None else at[i])
+        if frac >= SOME_BAND and cells < cr.MIN_BAND_CELLS:
+            narrow.append(f"{name} {cells:.1f} cells")
+    if narrow:
+        raise UnderResolvedError(f"band narrower than {cr.MIN_BAND_CELLS} cells: {', '.join(narrow)}")
 
 
 def _require_stick_slip(ev: Evidence, names: Sequence[str], *, any_of: bool = False) -> None:
@@ -102,28 +169,41 @@ def _require_stick_slip(ev: Evidence, names: Sequence[str], *, any_of: bool = Fa
 
 
 def _confirmed_stick_slip(ev: Evidence, name: str) -> Measure:
-    """Stick-slip in run ``name`` that is periodic and converged: the event
-    count and mean drop agree at twice the grid and at the tight tolerance."""
-    e, s = _s(ev, name)
+    """Stick-slip in run ``name`` that persists, is periodic and is converged:
+    at least MIN_EVENTS events in the second half of the run on every grid of
+    the convergence series and at the tight tolerance; the event count and
+    mean drop agree with the main run's (strictly within the tolerances) on
+    every grid from the main one on and at the tight tolerance."""
+    e, s = _d(ev, name)
     base = cr.stick_slip_events(e, s)
+    late = cr.late_events(e, s)
     cv = cr.recurrence_cv(e, s)
-    mean = float(np.mean(base)) / float(np.max(s)) if base else 0.0
-    parts = [f"{len(base)} events at {ev.resolution.n_cells} cells (mean drop {mean:.3f} of the peak, "
-             f"recurrence CV {cv:.2f}, {cr.margin(cv, cr.PERIODIC_CV)})"]
-    ok = len(base) >= cr.MIN_EVENTS and bool(cv < cr.PERIODIC_CV)
-    checks = []
-    n2 = ev.resolution.convergence_cells[2]
-    if n2 != ev.resolution.n_cells and (name, n2) in ev.convergence:
-        checks.append((f"{n2} cells", ev.convergence[(name, n2)]))
+    peak = float(np.max(s))
+    mean = float(np.mean(base)) / peak if base else 0.0
+    main = ev.resolution.n_cells
+    parts = [f"{len(base)} events at {main} cells, {len(late)} in the second half (mean drop {mean:.3f} "
+             f"of the peak, recurrence CV {cv:.2f}, {cr.margin(cv, cr.PERIODIC_CV)})"]
+    ok = len(late) >= cr.MIN_EVENTS and bool(cv < cr.PERIODIC_CV)
+    checks: list[tuple[str, object, bool]] = []
+    grids = sorted({*ev.resolution.convergence_cells, *ev.resolution.persistence_cells} - {main})
+    for n in grids:
+        if (name, n) in ev.convergence:
+            checks.append((f"{n} cells", ev.convergence[(name, n)], n > main))
     if name in ev.tolerance:
-        checks.append((f"rtol {cr.TIGHT_RTOL:g}", ev.tolerance[name]))
+        checks.append((f"rtol {cr.TIGHT_RTOL:g}", ev.tolerance[name], True))
     if not checks:
         parts.append("convergence not checked")
-    for label, r in checks:
-        other = cr.stick_slip_events(r.series["strain"], r.series["shear_stress"])
-        agree, dn, dm = cr.events_agree(base, other)
-        parts.append(f"{label}: {len(other)} events (count off {dn:.0%}, mean drop off {dm:.0%})")
-        ok = ok and agree
+    for label, r, compare in checks:
+        de, ds = _drop_series(r)
+        other = cr.stick_slip_events(de, ds)
+        n_late = len(cr.late_events(de, ds))
+        text = f"{label}: {len(other)} events, {n_late} in the second half"
+        ok = ok and n_late >= cr.MIN_EVENTS
+        if compare:
+            agree, dn, dm = cr.events_agree(base, other)
+            text += f" (count off {dn:.0%}, mean drop off {dm:.0%})"
+            ok = ok and agree
+        parts.append(text)
     return "; ".join(parts), ok
 
 
@@ -134,7 +214,7 @@ def _episode_end(duration: str) -> float:
 def _post_events(ev: Evidence, name: str, duration: str) -> int:
     """Stick-slip drops after a vibration episode, not counting the first drop
     after it (the reloading peak, as the run's own first drop is not counted)."""
-    return len(cr.stick_slip_events(*_s(ev, name), start=_episode_end(duration))[1:])
+    return len(cr.stick_slip_events(*_d(ev, name), start=_episode_end(duration))[1:])
 
 
 def _fmt(values: Sequence[float], spec: str = ".3g") -> str:
@@ -149,6 +229,9 @@ PREMISE_IV = "Premise: the reference run r100-frictional-unvibrated shows stick-
 #: "Localizes to some degree": 1.5 times the uniform-flow fraction.
 SOME_BAND = 0.15
 DURATIONS = tuple(IV_DURATIONS)
+#: The rule of the band claims, appended to their criteria.
+RESOLVED_NOTE = (f" A band (localization fraction >= {SOME_BAND:g}) narrower than {cr.MIN_BAND_CELLS} cells "
+                 "(FWHM) in a run read here makes the claim UNDER-RESOLVED at this grid (not reproduced).")
 
 
 # --- section IV.A: steady states (Fig. 2) -----------------------------------
@@ -254,20 +337,27 @@ def _d1(ev: Evidence) -> Measure:
     return f"softening {x:.3f} ({cr.margin(x, 0.05, below=False)})", x >= 0.05
 
 
-@claim("D2", "IV.B", "At 10/s friction makes stick-slip apparent; the pattern is periodic.",
-       "r10-frictional-unvibrated has at least 3 stress drops after the first, each above 0.5% of "
-       "the peak stress; periodic (coefficient of variation of the strain intervals between events "
-       "below 0.5); converged (at twice the grid and at rtol 1e-8 the event count within 20% and the "
-       "mean drop within 10% of the main run's).")
+#: The criterion of the stick-slip claims D2 and D3 (IV.B: "The stick-slip pattern observed in Fig.
+#: 3a is periodic"; IV.C: the band "persists" and "its width remains approximately constant
+#: throughout the simulation time"; D8's yardstick of stable sliding: no drop in the second half).
+STICK_SLIP_CRITERION = (
+    "has persistent stick-slip: at least 3 stress drops (after the first, each above 0.5% of the "
+    "peak stress, measured on the integrator's accepted steps) in the second half of the imposed "
+    "strain; periodic (coefficient of variation of the strain intervals between events below 0.5); "
+    "converged: at least 3 drops in the second half also on 100, 400 and 800 cells and at rtol "
+    f"{cr.TIGHT_RTOL:g}, and on 400 and 800 cells and at rtol {cr.TIGHT_RTOL:g} the event count "
+    "differs from the 200-cell run's by less than 20% and the mean drop by less than 10% (report "
+    "grid 200 cells; the --quick report uses 20-160).")
+
+
+@claim("D2", "IV.B", "At 10/s friction makes stick-slip apparent; the pattern is periodic and lasts "
+       "(Figs. 3a, 4c).", "r10-frictional-unvibrated " + STICK_SLIP_CRITERION)
 def _d2(ev: Evidence) -> Measure:
     return _confirmed_stick_slip(ev, "r10-frictional-unvibrated")
 
 
 @claim("D3", "IV.B", "At 100/s the frictional unvibrated layer shows stick-slip cycles.",
-       "r100-frictional-unvibrated has at least 3 stress drops after the first, each above 0.5% of "
-       "the peak stress; periodic (coefficient of variation of the strain intervals between events "
-       "below 0.5); converged (at twice the grid and at rtol 1e-8 the event count within 20% and the "
-       "mean drop within 10% of the main run's).")
+       "r100-frictional-unvibrated " + STICK_SLIP_CRITERION)
 def _d3(ev: Evidence) -> Measure:
     return _confirmed_stick_slip(ev, "r100-frictional-unvibrated")
 
@@ -278,7 +368,7 @@ def _d3(ev: Evidence) -> Measure:
        "stress drops after the first (no stick-slip).")
 def _d4(ev: Evidence) -> Measure:
     _require_stick_slip(ev, STICK_SLIP, any_of=True)
-    counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if "frictionless" in n]
+    counts = [len(_events(ev, n)) for n in ev.runs if "frictionless" in n]
     return f"events {counts}", max(counts) < cr.MIN_EVENTS
 
 
@@ -288,7 +378,7 @@ def _d4(ev: Evidence) -> Measure:
        "runs has fewer than 3 stress drops after the first.")
 def _d5(ev: Evidence) -> Measure:
     _require_stick_slip(ev, STICK_SLIP, any_of=True)
-    counts = [len(cr.stick_slip_events(*_s(ev, n))) for n in ev.runs if n.startswith("r1000-")]
+    counts = [len(_events(ev, n)) for n in ev.runs if n.startswith("r1000-")]
     return f"events {counts}", max(counts) < cr.MIN_EVENTS
 
 
@@ -324,8 +414,7 @@ def _d7(ev: Evidence) -> Measure:
        "the second half of the imposed strain.")
 def _d8(ev: Evidence) -> Measure:
     _require_stick_slip(ev, ("r100-frictional-unvibrated",))
-    e, s = _s(ev, "r100-frictional-vibrated")
-    n = len(cr.stick_slip_events(e, s, start=0.5 * float(e[-1])))
+    n = len(cr.late_events(*_d(ev, "r100-frictional-vibrated")))
     return f"{n} late events", n == 0
 
 
@@ -346,8 +435,10 @@ def _d9(ev: Evidence) -> Measure:
 @claim("B1", "IV.C, V", "At 10/s strain localizes without vibration, for frictional and frictionless "
        "grains, and the band persists.",
        "Final localization fraction (share of plastic flow in a 0.1 L window around the peak, mean "
-       "over the last 20% of strain) at least 0.3 for both unvibrated 10/s runs.")
+       "over the last 20% of strain) at least 0.3 for both unvibrated 10/s runs."
+       + RESOLVED_NOTE)
 def _b1(ev: Evidence) -> Measure:
+    _require_resolved(ev, [f"r10-{f}-unvibrated" for f in ("frictionless", "frictional")])
     v = [_tail_lf(ev, f"r10-{f}-unvibrated") for f in ("frictionless", "frictional")]
     return f"fractions {_fmt(v, '.2f')}", min(v) >= cr.LOCALIZED
 
@@ -355,8 +446,10 @@ def _b1(ev: Evidence) -> Measure:
 @claim("B2", "IV.C, V", "At 10/s vibration prevents the shear band: the strain does not localize.",
        "Localization fraction of both vibrated 10/s runs stays below 0.3 over the whole run (no "
        "band ever develops) and ends delocalized (final value below 0.2, the threshold of 'de-"
-       "localize' in V1 and I7).")
+       "localize' in V1 and I7)."
+       + RESOLVED_NOTE)
 def _b2(ev: Evidence) -> Measure:
+    _require_resolved(ev, [f"r10-{f}-vibrated" for f in ("frictionless", "frictional")])
     v = [float(np.max(_lf(ev, f"r10-{f}-vibrated")[1])) for f in ("frictionless", "frictional")]
     fin = [_tail_lf(ev, f"r10-{f}-vibrated") for f in ("frictionless", "frictional")]
     return (f"maxima {_fmt(v, '.2f')} ({cr.margin(max(v), cr.LOCALIZED)}); final {_fmt(fin, '.2f')} "
@@ -365,8 +458,10 @@ def _b2(ev: Evidence) -> Measure:
 
 @claim("B3", "IV.C", "At 10/s the frictionless band keeps an approximately constant width.",
        "r10-frictionless-unvibrated is localized (final fraction >= 0.3) and its band width (FWHM "
-       "of the plastic strain rate) for strains >= 1 has a relative spread below 0.5.")
+       "of the plastic strain rate) for strains >= 1 has a relative spread below 0.5."
+       + RESOLVED_NOTE)
 def _b3(ev: Evidence) -> Measure:
+    _require_resolved(ev, ["r10-frictionless-unvibrated"])
     r = ev.runs["r10-frictionless-unvibrated"]
     e = r.series["strain"]
     w = r.series["band_width"][e >= 1.0] / float(r.params["thickness"])
@@ -379,8 +474,11 @@ def _b3(ev: Evidence) -> Measure:
 @claim("B4", "IV.C", "At 100/s a well localized band forms only without vibration; with vibration "
        "the degree of localization is reduced.",
        "At 100/s the final localization fraction is at least 0.3 for both unvibrated runs, and each "
-       "vibrated run's is below its unvibrated counterpart's.")
+       "vibrated run's is below its unvibrated counterpart's."
+       + RESOLVED_NOTE)
 def _b4(ev: Evidence) -> Measure:
+    _require_resolved(ev, [f"r100-{f}-{v}" for f in ("frictionless", "frictional")
+                           for v in ("unvibrated", "vibrated")])
     u = [_tail_lf(ev, f"r100-{f}-unvibrated") for f in ("frictionless", "frictional")]
     v = [_tail_lf(ev, f"r100-{f}-vibrated") for f in ("frictionless", "frictional")]
     ok = min(u) >= cr.LOCALIZED and all(b < a for a, b in zip(u, v, strict=True))
@@ -390,8 +488,10 @@ def _b4(ev: Evidence) -> Measure:
 @claim("B5", "IV.B, IV.C", "A higher imposed strain rate gives a broader shear band.",
        "Final band width (FWHM, mean over the last 20% of strain) of the frictionless unvibrated "
        "runs strictly increases over 10, 100, 1000/s, and each is a band (final localization "
-       "fraction at least 0.15, 1.5 times uniform flow).")
+       "fraction at least 0.15, 1.5 times uniform flow)."
+       + RESOLVED_NOTE)
 def _b5(ev: Evidence) -> Measure:
+    _require_resolved(ev, [f"r{rate}-frictionless-unvibrated" for rate in (10, 100, 1000)])
     w, lf = [], []
     for rate in (10, 100, 1000):
         name = f"r{rate}-frictionless-unvibrated"
@@ -403,8 +503,10 @@ def _b5(ev: Evidence) -> Measure:
 
 
 @claim("B6", "IV.C, V", "At 1000/s all cases localize to some degree (mechanical noise dominates).",
-       "Final localization fraction of each 1000/s run at least 0.15 (1.5 times uniform flow).")
+       "Final localization fraction of each 1000/s run at least 0.15 (1.5 times uniform flow)."
+       + RESOLVED_NOTE)
 def _b6(ev: Evidence) -> Measure:
+    _require_resolved(ev, [n for n in ev.runs if n.startswith("r1000-")])
     v = [_tail_lf(ev, n) for n in ev.runs if n.startswith("r1000-")]
     return f"fractions {_fmt(v, '.2f')}", min(v) >= SOME_BAND
 
@@ -413,8 +515,10 @@ def _b6(ev: Evidence) -> Measure:
        "max - min compactivity is only 0.02 at strain 1.",
        "An early band forms (localization fraction of r100-frictionless-vibrated reaches at least "
        "0.3 for strains <= 1, as in V1) and it spreads out: max_y chi - min_y chi at strain 1.0 at "
-       "most 0.04.")
+       "most 0.04."
+       + RESOLVED_NOTE)
 def _b7(ev: Evidence) -> Measure:
+    _require_resolved(ev, ["r100-frictionless-vibrated"], [_early_peak(ev, "r100-frictionless-vibrated")])
     r = ev.runs["r100-frictionless-vibrated"]
     e = r.series["strain"]
     early = float(np.max(r.series["localization_fraction"][e <= 1.0]))
@@ -441,8 +545,11 @@ def _b8(ev: Evidence) -> Measure:
 @claim("V1", "V", "At intermediate rates vibration allows a band at low strain but delocalizes slip "
        "at larger strains.",
        "For both vibrated 100/s runs: localization fraction reaches at least 0.3 for strains <= 1 "
-       "and its final value is below 0.2.")
+       "and its final value is below 0.2."
+       + RESOLVED_NOTE)
 def _v1(ev: Evidence) -> Measure:
+    names = [f"r100-{f}-vibrated" for f in ("frictionless", "frictional")]
+    _require_resolved(ev, names + names, [_early_peak(ev, n) for n in names] + [None, None])
     parts, ok = [], True
     for f in ("frictionless", "frictional"):
         e, lf = _lf(ev, f"r100-{f}-vibrated")
@@ -456,22 +563,34 @@ def _v1(ev: Evidence) -> Measure:
 # --- section IV.D: intermittent vibrations (Figs. 5 and 6) -----------------------
 
 
-def _dev_from_ref(ev: Evidence, name: str) -> float:
-    e, s = _s(ev, name)
-    er, sr = _s(ev, REF_IV)
-    n = min(e.size, er.size)
-    return cr.max_relative_deviation(e[:n], s[:n], sr[:n])
+def _windows(ev: Evidence, duration: str) -> list[tuple[str, float, float]]:
+    """The strain windows during and after an episode of ``duration`` (to the run's end)."""
+    end = float(ev.runs[REF_IV].series["strain"][-1])
+    return [("during", IV_START_STRAIN, _episode_end(duration)), ("after", _episode_end(duration), end)]
 
 
 @claim("I1", "IV.D", "Low-intensity vibration (rho* = 5e-6) has very little effect on the shear "
-       "response, whatever its duration.",
+       "response, whatever its duration; the stick-slip pattern does not change during or after the "
+       "episode.",
        PREMISE_IV
-       + "For the three low-intensity runs, max |s - s_ref| / max s_ref below 0.05, with s_ref the "
-       "unperturbed r100-frictional-unvibrated run.")
+       + "For each of the three low-intensity runs, during and after the episode (each window against "
+       "r100-frictional-unvibrated in the same strain window; phase-insensitive): event count within "
+       "max(1, 10%) of the reference's, mean drop within 5% (where both windows have events), "
+       "window-mean stress within 1%.")
 def _i1(ev: Evidence) -> Measure:
     _require_stick_slip(ev, (REF_IV,))
-    d = [_dev_from_ref(ev, f"iv-low-{x}") for x in DURATIONS]
-    return f"deviations {_fmt(d, '.3f')}", max(d) < 0.05
+    er, sr = _s(ev, REF_IV)
+    parts, ok = [], True
+    for x in DURATIONS:
+        name = f"iv-low-{x}"
+        e, s = _s(ev, name)
+        for label, lo, hi in _windows(ev, x):
+            good, text = cr.little_effect(cr.stick_slip_events(*_d(ev, REF_IV), start=lo, end=hi),
+                                          cr.stick_slip_events(*_d(ev, name), start=lo, end=hi),
+                                          cr.window_mean(er, sr, lo, hi), cr.window_mean(e, s, lo, hi))
+            parts.append(f"{x} {label}: {text}")
+            ok = ok and good
+    return "; ".join(parts), ok
 
 
 @claim("I2", "IV.D", "Under low-intensity vibration the stick-slip pattern does not change during or "
@@ -481,8 +600,8 @@ def _i1(ev: Evidence) -> Measure:
        "of events as the reference within max(1, 20%).")
 def _i2(ev: Evidence) -> Measure:
     _require_stick_slip(ev, (REF_IV,))
-    nref = len(cr.stick_slip_events(*_s(ev, REF_IV)))
-    n = [len(cr.stick_slip_events(*_s(ev, f"iv-low-{x}"))) for x in DURATIONS]
+    nref = len(_events(ev, REF_IV))
+    n = [len(_events(ev, f"iv-low-{x}")) for x in DURATIONS]
     ok = nref >= cr.MIN_EVENTS and all(abs(k - nref) <= max(1, 0.2 * nref) for k in n)
     return f"reference {nref} events; runs {n}", ok
 
@@ -491,9 +610,11 @@ def _i2(ev: Evidence) -> Measure:
        "original response is recovered, for all durations.",
        PREMISE_IV
        + "For the three medium-intensity runs, final stress within 5% and final localization fraction "
-       "within 0.1 of the reference run's.")
+       "within 0.1 of the reference run's."
+       + RESOLVED_NOTE)
 def _i3(ev: Evidence) -> Measure:
     _require_stick_slip(ev, (REF_IV,))
+    _require_resolved(ev, [REF_IV, *(f"iv-medium-{x}" for x in DURATIONS)])
     er, sr = _s(ev, REF_IV)
     ref_s, ref_lf = cr.tail_mean(er, sr), _tail_lf(ev, REF_IV)
     ds, dl = [], []
@@ -515,20 +636,42 @@ def _i4(ev: Evidence) -> Measure:
     return f"post-episode events {n}", min(n) >= cr.MIN_EVENTS
 
 
-@claim("I5", "IV.D", "During medium-intensity vibration of medium duration the stress drop per slip "
-       "event increases.",
+def _episode_cycles(ev: Evidence, duration: str) -> tuple[list[float], list[float], float, float]:
+    """Drops of iv-medium-``duration`` and of the reference in the episode's window,
+    and their mean recurrences (strain between successive peaks there)."""
+    lo, hi = IV_START_STRAIN, _episode_end(duration)
+    name = f"iv-medium-{duration}"
+    a = cr.stick_slip_events(*_d(ev, name), start=lo, end=hi)
+    b = cr.stick_slip_events(*_d(ev, REF_IV), start=lo, end=hi)
+    ra = cr.mean_recurrence(cr.event_peaks(*_d(ev, name), start=lo, end=hi))
+    rb = cr.mean_recurrence(cr.event_peaks(*_d(ev, REF_IV), start=lo, end=hi))
+    return a, b, ra, rb
+
+
+def _continues(a: Sequence[float], b: Sequence[float]) -> bool:
+    """Stick-slip goes on in the window: at least MIN_EVENTS events and at least
+    half the reference's count there."""
+    return len(a) >= cr.MIN_EVENTS and len(a) >= 0.5 * len(b)
+
+
+@claim("I5", "IV.D", "During medium-intensity vibration of medium duration stick-slip goes on, the "
+       "stress drop per slip event increases and the stick-slip duration becomes longer.",
        PREMISE_IV
-       + "Mean stress-drop size during the episode of iv-medium-medium larger than the reference run's "
-       "in the same strain window (both with >= 1 event there).")
+       + "In the episode's window of iv-medium-medium (strain 0.5-1.5): at least 3 stress drops and at "
+       "least half the reference run's count in the same window (stick-slip continues during the "
+       "episode), and a mean drop larger than the reference's there or a longer mean recurrence "
+       "(strain between successive events) than the reference's there ('the stress drop per slip "
+       "event gradually increases ... and the stick-slip duration becomes progressively longer').")
 def _i5(ev: Evidence) -> Measure:
     _require_stick_slip(ev, (REF_IV,))
-    lo, hi = IV_START_STRAIN, _episode_end("medium")
-    a = cr.stick_slip_events(*_s(ev, "iv-medium-medium"), start=lo, end=hi)
-    b = cr.stick_slip_events(*_s(ev, REF_IV), start=lo, end=hi)
+    a, b, ra, rb = _episode_cycles(ev, "medium")
+    text = f"{len(a)} vs {len(b)} events in the episode"
     if not a or not b:
-        return f"not measurable: {len(a)} and {len(b)} events in the window", False
+        return text, False
     ma, mb = float(np.mean(a)), float(np.mean(b))
-    return f"mean drop {ma / 1e6:.3g} vs {mb / 1e6:.3g} MPa", ma > mb
+    text += f"; mean drop {ma / 1e6:.3g} vs {mb / 1e6:.3g} MPa; recurrence {ra:.3g} vs {rb:.3g}"
+    longer = bool(np.isfinite(ra) and np.isfinite(rb) and ra > rb)
+    return text, _continues(a, b) and (ma > mb or longer)
 
 
 @claim("I6", "IV.D", "High-intensity vibration (5e-2) causes an almost complete stress drop, even "
@@ -545,8 +688,11 @@ def _i6(ev: Evidence) -> Measure:
 
 
 @claim("I7", "IV.D", "Under high-intensity vibration the shear band almost completely disappears.",
-       "Localization fraction at the end of the episode below 0.2 for iv-high-medium and iv-high-long.")
+       "Localization fraction at the end of the episode below 0.2 for iv-high-medium and iv-high-long."
+       + RESOLVED_NOTE)
 def _i7(ev: Evidence) -> Measure:
+    _require_resolved(ev, [f"iv-high-{x}" for x in ("medium", "long")],
+                      [_episode_end(x) for x in ("medium", "long")])
     v = [cr.value_at(*_lf(ev, f"iv-high-{x}"), _episode_end(x)) for x in ("medium", "long")]
     return f"fractions {_fmt(v, '.2f')}", max(v) < cr.DELOCALIZED
 
@@ -555,9 +701,11 @@ def _i7(ev: Evidence) -> Measure:
        "return, stick-slip is eliminated, the original response is not recovered.",
        PREMISE_IV
        + "Reference run localized (final fraction >= 0.3); iv-high-long final fraction below 0.2 and "
-       "fewer than 3 stress drops after the episode (not counting the reloading peak's).")
+       "fewer than 3 stress drops after the episode (not counting the reloading peak's)."
+       + RESOLVED_NOTE)
 def _i8(ev: Evidence) -> Measure:
     _require_stick_slip(ev, (REF_IV,))
+    _require_resolved(ev, [REF_IV, "iv-high-long"])
     ref = _tail_lf(ev, REF_IV)
     lf = _tail_lf(ev, "iv-high-long")
     n = _post_events(ev, "iv-high-long", "long")
@@ -567,8 +715,10 @@ def _i8(ev: Evidence) -> Measure:
 
 @claim("I9", "IV.D", "After short or medium high-intensity vibration the residual heterogeneity grows "
        "into a new band.",
-       "Final localization fraction of iv-high-short and iv-high-medium at least 0.3.")
+       "Final localization fraction of iv-high-short and iv-high-medium at least 0.3."
+       + RESOLVED_NOTE)
 def _i9(ev: Evidence) -> Measure:
+    _require_resolved(ev, [f"iv-high-{x}" for x in ("short", "medium")])
     v = [_tail_lf(ev, f"iv-high-{x}") for x in ("short", "medium")]
     return f"fractions {_fmt(v, '.2f')}", min(v) >= cr.LOCALIZED
 
@@ -586,11 +736,35 @@ def _i10(ev: Evidence) -> Measure:
     return f"post-episode events {n}", ok
 
 
+@claim("I11", "IV.D", "In the intermittent (medium-intensity) vibration cases stick-slip is "
+       "modified in amplitude and frequency but not diminished, unlike under the same vibration from "
+       "the start.",
+       PREMISE_IV
+       + "During the episodes of iv-medium-medium and iv-medium-long (strain 0.5-1.5, 0.5-3.5), each: "
+       "at least 3 stress drops and at least half the reference run's count in the same window (not "
+       "diminished), and the mean drop or the mean recurrence differing from the reference's there by "
+       "more than 5% (modified; 5% is I1's margin of 'very little effect').")
+def _i11(ev: Evidence) -> Measure:
+    _require_stick_slip(ev, (REF_IV,))
+    parts, ok = [], True
+    for x in ("medium", "long"):
+        a, b, ra, rb = _episode_cycles(ev, x)
+        text = f"{x}: {len(a)} vs {len(b)} events"
+        good = _continues(a, b)
+        if a and b:
+            dm = float(np.mean(a)) / float(np.mean(b)) - 1.0
+            dr = ra / rb - 1.0 if np.isfinite(ra) and np.isfinite(rb) else float("nan")
+            text += f", mean drop {dm:+.1%}, recurrence {dr:+.1%}"
+            good = good and (abs(dm) > cr.MODIFIED or bool(abs(dr) > cr.MODIFIED))
+        parts.append(text)
+        ok = ok and good
+    return "; ".join(parts), ok
+
+
 # --- evaluation ------------------------------------------------------------------
 
 
-def evaluate(ev: Evidence) -> list[Verdict]:
-    """Every claim's verdict for one preset's evidence."""
+def _evaluate_once(ev: Evidence) -> list[Verdict]:
     out = []
     for c in CLAIMS:
         try:
@@ -598,14 +772,40 @@ def evaluate(ev: Evidence) -> list[Verdict]:
             out.append(Verdict(c.key, value, bool(passed)))
         except PremiseAbsentError as exc:
             out.append(Verdict(c.key, f"N/A: {exc}", None))
+        except UnderResolvedError as exc:
+            out.append(Verdict(c.key, f"under-resolved: {exc}", False, UNDER_RESOLVED))
         except (LookupError, ValueError) as exc:
             out.append(Verdict(c.key, f"not evaluable: {exc}", None))
     return out
 
 
+def evaluate(ev: Evidence) -> list[Verdict]:
+    """Every claim's verdict for one preset's evidence.
+
+    With perturbed evidence (``ev.perturbed``, the same runs with one input
+    changed by a rounding-size factor, :data:`reports.criteria.PERTURBATIONS`),
+    a verdict that differs under any of them is INDETERMINATE: it is set by
+    rounding, not by the model, and counts as not reproduced."""
+    base = _evaluate_once(ev)
+    if not ev.perturbed:
+        return base
+    others = {tag: _evaluate_once(pe) for tag, pe in ev.perturbed.items()}
+    out = []
+    for i, v in enumerate(base):
+        flips = [f"{tag}: {vs[i].status}" for tag, vs in others.items() if vs[i].status != v.status]
+        if flips:
+            out.append(Verdict(v.key, f"{v.status} here, but under {'; '.join(flips)}: {v.value}", False,
+                               INDETERMINATE))
+        else:
+            out.append(v)
+    return out
+
+
 def verdict_text(v: Verdict) -> str:
-    """PASS, FAIL or N/A (premise absent or not evaluable: not reproduced)."""
-    return "N/A" if v.passed is None else ("PASS" if v.passed else "FAIL")
+    """PASS, FAIL, N/A (premise absent or not evaluable), INDETERMINATE (flips under a
+    rounding-size perturbation) or UNDER-RESOLVED (a band narrower than the grid can
+    resolve); only PASS counts as reproduced."""
+    return v.status
 
 
 def markdown(verdicts: dict[str, list[Verdict]], header: str = "") -> str:
@@ -622,7 +822,11 @@ def markdown(verdicts: dict[str, list[Verdict]], header: str = "") -> str:
         lines.append(f"| {c.key} | {c.section} | " + " | ".join(cells) + " |")
     totals = [sum(1 for v in verdicts[lab] if v.passed) for lab in labels]
     lines.append("| **passed** | | " + " | ".join(f"**{t} / {len(CLAIMS)}**" for t in totals) + " |")
-    lines.append("")
+    lines += ["", "Only PASS counts as reproduced. N/A: the claim's premise is absent (or it is not "
+              "evaluable). INDETERMINATE: the verdict changes when one input is perturbed by a "
+              "rounding-size factor (init_amplitude x (1 +- 1e-9), machine_stiffness x (1 +- 1e-3), "
+              "one at a time). UNDER-RESOLVED: a band claim on a run whose band is narrower than "
+              f"{cr.MIN_BAND_CELLS} cells.", ""]
     for c in CLAIMS:
         lines += [f"## {c.key} (section {c.section})", "", f"**Paper:** {c.statement}", "",
                   f"**Criterion:** {c.criterion}", "", "| preset | measured | verdict |", "|---|---|---|"]

@@ -33,12 +33,46 @@ MIN_EVENTS = 3
 #: intervals between successive events have a coefficient of variation below
 #: this (0 for a strict period; a random, Poisson-like sequence gives about 1).
 PERIODIC_CV = 0.5
-#: A stick-slip result is about dynamics, so it counts only when converged: at
-#: twice the grid and at a tighter solver tolerance the event count stays
-#: within this relative difference ...
+#: "The stick-slip pattern observed in Fig. 3a is periodic" (IV.B), the band
+#: "persists" and "its width remains approximately constant throughout the
+#: simulation time" (IV.C): stick-slip is persistent when at least
+#: :data:`MIN_EVENTS` events lie in the last :data:`PERSISTENT_FRACTION` of the
+#: imposed strain, the yardstick of D8 ("the sliding becomes stable after a few
+#: short-lived stick-slip cycles", IV.B: no drop in the second half = stable).
+PERSISTENT_FRACTION = 0.5
+#: A stick-slip result is about dynamics, so it counts only when converged: on
+#: every grid of the report's convergence series from the report's own grid on,
+#: and at a tighter solver tolerance, the event count differs from the main
+#: run's by strictly less than this relative difference (a count exactly at the
+#: limit is not converged) ...
 EVENT_COUNT_TOL = 0.2
-#: ... and the mean stress drop within this one.
+#: ... and the mean stress drop by strictly less than this one.
 MEAN_DROP_TOL = 0.1
+#: "Applying low intensity vibrations after the onset of stick-slip cycles has
+#: very little effect on shear response ... the stick-slip pattern does not
+#: change during or after the vibration episode" (IV.D).  Phase-insensitive:
+#: in each window (during, after the episode) the event count within
+#: max(1, this share) of the unvibrated run's in the same window ...
+LITTLE_EFFECT_COUNT = 0.1
+#: ... the mean stress drop within this relative difference ...
+LITTLE_EFFECT_DROP = 0.05
+#: ... and the window-mean stress within this one.
+LITTLE_EFFECT_STRESS = 0.01
+#: A band narrower than this many cells is not resolved by the grid (its
+#: width and share of flow are set by the grid, not the model): a band claim
+#: on such a run is *under-resolved* there and counts as not reproduced.
+MIN_BAND_CELLS = 10
+#: "Modified – in terms of its amplitude and frequency" (IV.D): the mean drop
+#: or the mean recurrence in the episode's window differs from the
+#: unvibrated run's by more than the "very little effect" margin.
+MODIFIED = LITTLE_EFFECT_DROP
+#: A verdict that flips under a perturbation of this size of the input is
+#: *indeterminate* (set by rounding, not by the model): each factor is applied
+#: to one parameter at a time, the other inputs as in the main run.
+PERTURBATIONS: tuple[tuple[str, float], ...] = (
+    ("init_amplitude", 1.0 + 1e-9), ("init_amplitude", 1.0 - 1e-9),
+    ("machine_stiffness", 1.0 + 1e-3), ("machine_stiffness", 1.0 - 1e-3),
+)
 #: The tighter relative tolerance at which event counts are confirmed: a tenth of
 #: the registry's default ``rtol``, which the runs themselves use.  (It was 1e-8
 #: while the default was 1e-6; with the default at 1e-8 the check must go below it
@@ -142,7 +176,62 @@ def events_agree(reference: Sequence[float], other: Sequence[float]) -> tuple[bo
         return False, dn, float("inf")
     m_ref = float(np.mean(reference))
     dm = abs(float(np.mean(other)) - m_ref) / m_ref
-    return dn <= EVENT_COUNT_TOL and dm <= MEAN_DROP_TOL, dn, dm
+    return dn < EVENT_COUNT_TOL and dm < MEAN_DROP_TOL, dn, dm
+
+
+def late_events(strain: np.ndarray, stress: np.ndarray,
+                fraction: float = PERSISTENT_FRACTION) -> list[float]:
+    """Stick-slip drops whose peak lies in the last ``fraction`` of the imposed
+    strain (D8's "second half of the run" for the default)."""
+    e = np.asarray(strain, dtype=float)
+    return stick_slip_events(e, stress, start=float(e[-1]) - fraction * float(e[-1] - e[0]))
+
+
+def is_persistent(strain: np.ndarray, stress: np.ndarray) -> bool:
+    """At least :data:`MIN_EVENTS` stick-slip drops in the second half of the run."""
+    return len(late_events(strain, stress)) >= MIN_EVENTS
+
+
+def event_peaks(strain: np.ndarray, stress: np.ndarray, start: float | None = None,
+                end: float | None = None) -> list[float]:
+    """Strains of the peaks of the stick-slip drops (as :func:`stick_slip_events`)."""
+    e = np.asarray(strain, dtype=float)
+    s = np.asarray(stress, dtype=float)
+    peak = float(np.max(np.abs(s))) if s.size else 0.0
+    drops = stress_drops(e, s, DROP_THRESHOLD * max(peak, 1e-300))[1:]
+    lo = -np.inf if start is None else start
+    hi = np.inf if end is None else end
+    return [float(d.strain_peak) for d in drops if lo <= d.strain_peak <= hi]
+
+
+def mean_recurrence(peaks: Sequence[float]) -> float:
+    """Mean strain interval between successive event peaks (NaN with fewer than two)."""
+    return float(np.mean(np.diff(peaks))) if len(peaks) >= 2 else float("nan")
+
+
+def little_effect(reference: Sequence[float], other: Sequence[float], ref_stress: float,
+                  stress: float) -> tuple[bool, str]:
+    """The "very little effect" of IV.D in one strain window, phase-insensitive:
+    event counts within max(1, :data:`LITTLE_EFFECT_COUNT`) of the reference's,
+    mean drops within :data:`LITTLE_EFFECT_DROP` (compared when both windows
+    have events: with one of them empty the count's tolerance of one event
+    decides, so that a window of about one cycle is not judged by its phase),
+    window-mean stresses within :data:`LITTLE_EFFECT_STRESS`."""
+    n_ref, n = len(reference), len(other)
+    ok = abs(n - n_ref) <= max(1.0, LITTLE_EFFECT_COUNT * n_ref)
+    parts = [f"{n} vs {n_ref} events"]
+    if n_ref and n:
+        dm = abs(float(np.mean(other)) / float(np.mean(reference)) - 1.0)
+        parts.append(f"mean drop off {dm:.1%}")
+        ok = ok and dm <= LITTLE_EFFECT_DROP
+    ds = abs(stress / ref_stress - 1.0) if ref_stress else float("inf")
+    parts.append(f"mean stress off {ds:.2%}")
+    return ok and ds <= LITTLE_EFFECT_STRESS, ", ".join(parts)
+
+
+def band_cells(band_width: float, thickness: float, n_cells: int) -> float:
+    """A band width in cells of the grid."""
+    return band_width / (thickness / n_cells)
 
 
 def margin(value: float, threshold: float, below: bool = True) -> str:

@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stz_core.registry import REGISTRY
+from stz_core.registry import REGISTRY, resolve
 from stz_core.run import RunResult
 from stz_core.scenarios import SCENARIOS
 from stz_core.spec import RunSpec
 from stz_core.steady import CASES, SteadyState, default_rates, steady_curves, steady_params
 from stz_core.sweep import compute_point
 
-from .criteria import TIGHT_RTOL
+from .criteria import PERTURBATIONS, TIGHT_RTOL
 
 RATES = (10, 100, 1000)
 FIG3 = tuple(f"r{rate}-{case}" for rate in RATES for case in CASES)
@@ -44,6 +44,9 @@ class Resolution:
     n_cells: int
     strain_end: float | None  # None: each scenario's own
     convergence_cells: tuple[int, int, int]
+    #: Further grids on which the :data:`STICK_SLIP` runs alone are repeated
+    #: (claims D2, D3: stick-slip converged over N/2, N, 2N and these).
+    persistence_cells: tuple[int, ...] = ()
 
     def overrides(self) -> dict[str, float | int]:
         """Overrides every run of the report gets."""
@@ -54,15 +57,16 @@ class Resolution:
 
 
 def full_resolution() -> Resolution:
-    """The registry's grid (N) and the scenarios' strains; convergence N/2, N, 2N."""
+    """The registry's grid (N) and the scenarios' strains; convergence N/2, N, 2N,
+    and 4N for the stick-slip runs."""
     n = int(REGISTRY["n_cells"].default)
-    return Resolution("full", n, None, (n // 2, n, 2 * n))
+    return Resolution("full", n, None, (n // 2, n, 2 * n), (4 * n,))
 
 
 def quick_resolution() -> Resolution:
     """Coarse grid and short strains, for CI: 40 cells to strain 4 (the long
     vibration episode of the intermittent runs ends at strain 3.5)."""
-    return Resolution("quick", 40, 4.0, (20, 40, 80))
+    return Resolution("quick", 40, 4.0, (20, 40, 80), (160,))
 
 
 @dataclass
@@ -80,6 +84,11 @@ class Evidence:
     #: The :data:`STICK_SLIP` runs at the main grid and the tighter tolerance
     #: :data:`reports.criteria.TIGHT_RTOL` (empty when convergence is skipped).
     tolerance: dict[str, RunResult] = field(default_factory=dict)
+    #: The same evidence with one input perturbed by a rounding-size factor
+    #: (:data:`reports.criteria.PERTURBATIONS`), by label ("init_amplitude x
+    #: (1+1e-09)"): a verdict that differs there is indeterminate.  The
+    #: perturbed evidences share this one's convergence and tolerance runs.
+    perturbed: dict[str, Evidence] = field(default_factory=dict)
 
     def steady_curve(self, case: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rates, chi, mu) of one case, one root per rate: the lowest-chi root
@@ -132,13 +141,19 @@ def gather(
     extra: Mapping[str, Mapping[str, object]] | None = None,
     on_done: Callable[[int, int], None] | None = None,
     convergence: bool = True,
+    perturb: bool | None = None,
 ) -> dict[str, Evidence]:
     """Compute the evidence of every preset (all runs of all presets share one pool).
 
     ``extra`` maps a label to ``{"preset": name, "overrides": {...}}`` for
     variants that are not preset files (the calibration's sensitivity study);
-    ``convergence=False`` skips the grid-convergence and tolerance runs.
+    ``convergence=False`` skips the grid-convergence and tolerance runs;
+    ``perturb`` (default: as ``convergence``) adds the 21 runs again for each
+    rounding-size perturbation of :data:`reports.criteria.PERTURBATIONS` that
+    changes an input (a rigid machine's k = 0 is not perturbed).
     """
+    if perturb is None:
+        perturb = convergence
     labels: dict[str, tuple[str, dict[str, object]]] = {p: (p, {}) for p in presets}
     for label, spec in (extra or {}).items():
         labels[label] = (str(spec["preset"]), dict(spec.get("overrides", {})))  # type: ignore[arg-type]
@@ -158,8 +173,19 @@ def gather(
                 jobs.append((name, preset, {**variant_values(name, over), **base, "n_cells": n}))
                 keys.append((label, name, n))
         for name in STICK_SLIP:
+            for n in resolution.persistence_cells:
+                jobs.append((name, preset, {**variant_values(name, over), **base, "n_cells": n}))
+                keys.append((label, name, n))
             jobs.append((name, preset, {**variant_values(name, over), **base, "rtol": TIGHT_RTOL}))
             keys.append((label, name, "rtol"))
+    perturbed: dict[tuple[str, str], dict[str, object]] = {}
+    if perturb:
+        for label, (preset, over) in labels.items():
+            for tag, values in perturbations(preset, over).items():
+                perturbed[(label, tag)] = values
+                for name in (*FIG3, *IV):
+                    jobs.append((name, preset, {**variant_values(name, values), **base}))
+                    keys.append((label, name, f"perturbed:{tag}"))
     results = run_jobs(jobs, workers, on_done)
     evidence: dict[str, Evidence] = {}
     for label, (preset, over) in labels.items():
@@ -173,6 +199,32 @@ def gather(
                 ev.convergence[(name, resolution.n_cells)] = result
         elif n == "rtol":
             ev.tolerance[name] = result
+        elif isinstance(n, str):
+            tag = n.split(":", 1)[1]
+            if tag not in ev.perturbed:
+                ev.perturbed[tag] = Evidence(label, resolution, {}, {}, ev.steady,
+                                             perturbed[(label, tag)], ev.steady_parameters)
+            ev.perturbed[tag].runs[name] = result
         else:
             ev.convergence[(name, n)] = result
+    for ev in evidence.values():  # shared convergence runs, the main grid's replaced by the perturbed
+        for pe in ev.perturbed.values():
+            pe.tolerance = ev.tolerance
+            pe.convergence = {**ev.convergence, **{(name, resolution.n_cells): pe.runs[name]
+                                                   for name in CONVERGENCE if (name, resolution.n_cells)
+                                                   in ev.convergence}}
     return evidence
+
+
+def perturbations(preset: str, overrides: Mapping[str, object]) -> dict[str, dict[str, object]]:
+    """The preset's overrides with one input scaled by each factor of
+    :data:`reports.criteria.PERTURBATIONS`, by label; perturbations that leave
+    the value unchanged (k = 0 of a rigid machine) are left out."""
+    params = resolve(preset, {k: v for k, v in overrides.items()})
+    out: dict[str, dict[str, object]] = {}
+    for name, factor in PERTURBATIONS:
+        value = float(params[name])  # type: ignore[arg-type]
+        if value * factor == value:
+            continue
+        out[f"{name} x (1{factor - 1.0:+.0e})"] = {**overrides, name: value * factor}
+    return out

@@ -16,14 +16,14 @@ from stz_core.steady import SteadyState
 
 
 def fake_run(strain: np.ndarray, stress: np.ndarray, lf: np.ndarray | None = None,
-             n_cells: int = 20) -> SimpleNamespace:
+             n_cells: int = 200, width: float = 0.1) -> SimpleNamespace:
     """An object with the RunResult fields the claims read."""
     params = resolve(overrides={"n_cells": n_cells})
     L = float(params["thickness"])
     y = (np.arange(n_cells) + 0.5) * L / n_cells - 0.5 * L
     lf = np.full(strain.size, 0.1) if lf is None else lf
     series = {"strain": strain, "shear_stress": stress * 1e6, "localization_fraction": lf,
-              "band_width": np.full(strain.size, 0.1 * L)}
+              "band_width": np.full(strain.size, width * L)}
     return SimpleNamespace(params=params, y=y, series=series, chi=np.full((strain.size, n_cells), 0.25))
 
 

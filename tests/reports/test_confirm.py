@@ -36,6 +36,6 @@ def test_every_verdict_holding_is_said_and_na_is_not_a_pass():
 
 def test_the_committed_confirmation_covers_every_claim_at_three_settings():
     text = (ROOT / "confirmation.md").read_text()
-    rows = re.findall(r"^\| (\w+) \| (?:PASS|FAIL|N/A) \| (?:PASS|FAIL|N/A) \| (?:PASS|FAIL|N/A) \| ", text,
-                      flags=re.M)
+    word = r"(?:PASS|FAIL|N/A|INDETERMINATE|UNDER-RESOLVED)"
+    rows = re.findall(rf"^\| (\w+) \| {word} \| {word} \| {word} \| ", text, flags=re.M)
     assert rows == [c.key for c in claims.CLAIMS], "confirmation.md is stale: rerun python -m reports.confirm"

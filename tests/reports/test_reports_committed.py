@@ -35,5 +35,6 @@ def test_committed_readme_has_the_current_preset_reasons_and_every_figure() -> N
 
 def test_committed_calibration_study_covers_every_claim() -> None:
     text = (ROOT / "calibration.md").read_text()
-    rows = re.findall(r"^\| (\w+) \| (?: ?\**(?:PASS|FAIL|N/A)\** \|)+$", text, flags=re.M)
+    rows = re.findall(r"^\| (\w+) \| (?: ?\**(?:PASS|FAIL|N/A|INDETERMINATE|UNDER-RESOLVED)\** \|)+$", text,
+                      flags=re.M)
     assert rows == [c.key for c in claims.CLAIMS], "calibration.md is stale: rerun the study"

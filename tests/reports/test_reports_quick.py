@@ -42,7 +42,8 @@ def test_quick_report_claims_table_has_a_verdict_per_claim_and_preset(quick_repo
     sections = re.findall(r"^## (\w+) \(section ", text, flags=re.M)
     assert sections == [c.key for c in claims.CLAIMS] and len(sections) >= 15
     for preset in REPORT_PRESETS:
-        rows = re.findall(rf"^\| `{preset}` \| .* \| (PASS|FAIL|N/A) \|$", text, flags=re.M)
+        rows = re.findall(rf"^\| `{preset}` \| .* \| (PASS|FAIL|N/A|INDETERMINATE|UNDER-RESOLVED) \|$", text,
+                          flags=re.M)
         assert len(rows) == len(claims.CLAIMS)
 
 
