@@ -137,6 +137,9 @@ class Point:
     amplitude: float
     ratio: float
     diffusion: str = str(REGISTRY["diffusion_form"].default)
+    #: The diffusion strength D0 (Table I: 1); for the quadratic form it scales
+    #: the form's time scale D0 tau.
+    D0: float = float(REGISTRY["D0"].default)
 
     @property
     def overrides(self) -> dict[str, object]:
@@ -145,23 +148,28 @@ class Point:
         out["init_amplitude"] = self.amplitude
         out["machine_stiffness"] = machine_stiffness(self.ratio)
         out["diffusion_form"] = self.diffusion  # always: the preset may set another one
+        out["D0"] = self.D0  # always, likewise
         return out
 
     @property
     def departures(self) -> int:
-        """How many of the four open quantities differ from the paper as printed."""
+        """How many of the five open quantities differ from the paper as printed."""
         return (int(self.law != "Table I") + int(self.ratio < 1.0)
                 + int(self.amplitude != REGISTRY["init_amplitude"].default)
-                + int(self.diffusion != PRINTED_DIFFUSION))
+                + int(self.diffusion != PRINTED_DIFFUSION)
+                + int(self.D0 != REGISTRY["D0"].default))
 
 
 def point(law: str, amplitude: float, ratio: float,
-          diffusion: str = str(REGISTRY["diffusion_form"].default)) -> Point:
+          diffusion: str = str(REGISTRY["diffusion_form"].default),
+          D0: float = float(REGISTRY["D0"].default)) -> Point:
     """A study point with its canonical label."""
     label = f"{law} a={amplitude:g} Geff/G={ratio:g}"
     if diffusion != REGISTRY["diffusion_form"].default:
         label += f" diffusion={diffusion}"
-    return Point(label, law, amplitude, ratio, diffusion)
+    if D0 != REGISTRY["D0"].default:
+        label += f" D0={D0:g}"
+    return Point(label, law, amplitude, ratio, diffusion, D0)
 
 
 #: The diffusion form closest to the paper as printed: ``chidot_final`` writes
@@ -219,6 +227,88 @@ def screen_points() -> list[Point]:
     return out
 
 
+#: Stage ``strength`` (issue 15, after the second hardening of the criteria):
+#: the diffusion strength D0 as a search dimension, log-spaced over 0.01-1 for
+#: the registry's linear form (Table I's D0 = 1 at the top), jointly with the
+#: initial amplitude, the machine stiffness and the yield law; for the paper's
+#: quadratic form D0 scales its time scale D0 tau, over 0.01-10.
+STRENGTH_D0 = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+STRENGTH_QUADRATIC_D0 = (0.01, 0.1, 1.0, 10.0)
+STRENGTH_RATIOS = (1.0, 0.75, 0.6, 0.5, 0.45, 0.4, 0.3)
+STRENGTH_QUADRATIC_RATIOS = (1.0, 0.6, 0.45, 0.3)
+STRENGTH_AMPLITUDES = (0.05, 0.1)
+#: How many of the best screened strength points are confirmed at 200 cells
+#: (with the 100-800-cell, tight-tolerance and perturbation checks).
+STRENGTH_FINALISTS = 6
+
+
+def strength_points() -> list[Point]:
+    """The strength stage's grid: D0 x k x a for the related code's law (both
+    forms), and the corners (a = 0.05, rigid and G_eff/G = 0.3, D0 0.01 and 0.1)
+    for Table I's law and B = 0.37."""
+    out = [point("A=0.98,B=1.6", a, r, "linear", d) for d in STRENGTH_D0 for r in STRENGTH_RATIOS
+           for a in STRENGTH_AMPLITUDES]
+    out += [point("A=0.98,B=1.6", a, r, "quadratic", d) for d in STRENGTH_QUADRATIC_D0
+            for r in STRENGTH_QUADRATIC_RATIOS for a in STRENGTH_AMPLITUDES]
+    out += [point(law, CORNER_AMPLITUDE, r, "linear", d) for law in ("Table I", "B=0.37")
+            for r in (1.0, 0.3) for d in (0.01, 0.1)]
+    for p in out:
+        resolve("calibrated", p.overrides)
+    return out
+
+
+def eligible(record: Mapping[str, object]) -> bool:
+    """Step 0 of the rule as amended for issue 15: every headline claim reproduced."""
+    return headline_passed(record) == len(HEADLINE)
+
+
+#: The claims of the trade-off the audit found (issue 15): persistence at 10/s
+#: and its band, against the vibrated 100/s band and the recovery after medium
+#: episodes.
+TRADE_GAIN = ("D2", "B1")
+TRADE_LOSS = ("V1", "I3", "I4")
+
+
+def tradeoff_figure(records: Sequence[dict[str, object]], folder: Path, amplitude: float = 0.05) -> Path:
+    """Two maps over (D0, G_eff/G), linear form, related code's law, at one
+    amplitude: claims passed of D2 + B1, and of V1 + I3 + I4."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    recs = [r for r in records if r["law"] == "A=0.98,B=1.6" and r.get("diffusion") == "linear"
+            and float(r["init_amplitude"]) == amplitude]  # type: ignore[arg-type]
+    d0s = sorted({float(r["D0"]) for r in recs})  # type: ignore[arg-type]
+    ratios = sorted({float(r["geff_ratio"]) for r in recs})  # type: ignore[arg-type]
+    fig, axes = plt.subplots(1, 3, figsize=(13.0, 4.2))
+    for ax, keys, title in ((axes[0], TRADE_GAIN, "D2 + B1 (10/s persistence, band)"),
+                            (axes[1], TRADE_LOSS, "V1 + I3 + I4 (vibrated 100/s)"),
+                            (axes[2], None, f"all claims (of {len(claims.CLAIMS)})")):
+        grid = np.full((len(ratios), len(d0s)), np.nan)
+        for r in recs:
+            v = r["verdicts"]
+            n = r["passed"] if keys is None else sum(1 for k in keys if v.get(k) == "PASS")  # type: ignore[union-attr]
+            grid[ratios.index(float(r["geff_ratio"])), d0s.index(float(r["D0"]))] = n  # type: ignore[arg-type]
+        im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+        for i in range(len(ratios)):
+            for j in range(len(d0s)):
+                if np.isfinite(grid[i, j]):
+                    ax.text(j, i, f"{grid[i, j]:.0f}", ha="center", va="center", color="w", fontsize=8)
+        ax.set_xticks(range(len(d0s)), [f"{d:g}" for d in d0s])
+        ax.set_yticks(range(len(ratios)), [f"{g:g}" for g in ratios])
+        ax.set_xlabel("D0 (linear form; Table I: 1)")
+        ax.set_ylabel("G_eff / G (1 = rigid)")
+        ax.set_title(title, fontsize=9)
+        fig.colorbar(im, ax=ax)
+    fig.suptitle(f"Trade-off over the diffusion strength and the machine, a = {amplitude:g}, 100 cells")
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / "tradeoff.png"
+    fig.savefig(out, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    return out
+
+
 #: How many of the best confirmed points the ``robust`` stage re-evaluates.
 ROBUST_FINALISTS = 6
 
@@ -248,8 +338,8 @@ def _summary(ev) -> dict[str, object]:
                  "r1000-frictional-unvibrated", "r10-frictionless-unvibrated"):
         r = ev.runs[name]
         e, s = r.series["strain"], r.series["shear_stress"]
-        events = cr.stick_slip_events(e, s)
-        out[name] = {"events": len(events),
+        events = cr.stick_slip_events(*claims._drop_series(r))
+        out[name] = {"events": len(events), "late": len(cr.late_events(*claims._drop_series(r))),
                      "mean_drop_rel": float(np.mean(events) / np.max(s)) if events else 0.0,
                      "softening": cr.softening(e, s),
                      "strain_at_peak": float(e[int(np.argmax(s))])}
@@ -264,7 +354,8 @@ def evaluate_point(p: Point, res: Resolution, workers: int, convergence: bool) -
                 convergence=convergence)[p.label]
     verdicts = claims.evaluate(ev)
     return {"label": p.label, "law": p.law, "init_amplitude": p.amplitude, "geff_ratio": p.ratio,
-            "diffusion": p.diffusion, "machine_stiffness": machine_stiffness(p.ratio), "n_cells": res.n_cells,
+            "diffusion": p.diffusion, "D0": p.D0, "machine_stiffness": machine_stiffness(p.ratio),
+            "n_cells": res.n_cells,
             "convergence": convergence,
             "passed": sum(1 for v in verdicts if v.passed),
             "verdicts": {v.key: claims.verdict_text(v) for v in verdicts},
@@ -342,14 +433,15 @@ def record_point(record: Mapping[str, object]) -> Point:
     """The study point of a record."""
     return point(str(record["law"]), float(record["init_amplitude"]),  # type: ignore[arg-type]
                  float(record["geff_ratio"]),  # type: ignore[arg-type]
-                 str(record.get("diffusion", REGISTRY["diffusion_form"].default)))
+                 str(record.get("diffusion", REGISTRY["diffusion_form"].default)),
+                 float(record.get("D0", REGISTRY["D0"].default)))  # type: ignore[arg-type]
 
 
 def robustness(records: Sequence[dict[str, object]]) -> dict[str, float]:
     """For each claim, the share of the records in which it passes."""
     keys = [c.key for c in claims.CLAIMS]
     n = len(records)
-    return {k: sum(1 for r in records if r["verdicts"][k] == "PASS") / n for k in keys}  # type: ignore[index]
+    return {k: sum(1 for r in records if r["verdicts"].get(k) == "PASS") / n for k in keys}  # type: ignore[union-attr]
 
 
 def region_figure(records: Sequence[dict[str, object]], folder: Path) -> Path:
@@ -444,14 +536,14 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
                   "| claim | " + " | ".join(str(r["label"]) for r in confirm) + " |",
                   "|---|" + "---|" * len(confirm)]
         for k in keys:
-            lines.append(f"| {k} | " + " | ".join(str(r["verdicts"][k]) for r in confirm) + " |")  # type: ignore[index]
+            lines.append(f"| {k} | " + " | ".join(str(r["verdicts"].get(k, "-")) for r in confirm) + " |")  # type: ignore[union-attr]
         lines.append("| passed | " + " | ".join(str(r["passed"]) for r in confirm) + " |")
         lines.append("| headline passed (of " + str(len(HEADLINE)) + ") | "
                      + " | ".join(str(headline_passed(r)) for r in confirm) + " |")
         lines += ["", "Measured values of the stick-slip claims:", ""]
         for r in confirm:
             for k in ("D2", "D3"):
-                lines.append(f"- {r['label']}, {k}: {r['values'][k]}")  # type: ignore[index]
+                lines.append(f"- {r['label']}, {k}: {r['values'].get(k, '-')}")  # type: ignore[union-attr]
     else:
         lines += ["", "## Confirmation", "",
                   "The best screened point was confirmed directly by the report: `reports/claims.md`, "
@@ -466,6 +558,58 @@ def markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, ob
             lines += ["", f"Without step 0 (the headline claims {', '.join(HEADLINE)}), the rule would "
                       f"choose {without['label']}: {without['passed']} claims, "
                       f"{headline_passed(without)} of {len(HEADLINE)} headline claims."]
+    return "\n".join(lines)
+
+
+def strength_markdown(screen: Sequence[dict[str, object]], confirm: Sequence[dict[str, object]]) -> str:
+    """The strength stage's tables (hardened criteria, 36 claims)."""
+    keys = [c.key for c in claims.CLAIMS]
+    if not screen:
+        return "# Joint calibration study\n\nThe strength stage has not been run.\n"
+    wall = sum(float(r["wall_time_s"]) for r in screen) / 60  # type: ignore[arg-type]
+    lines = ["# Joint calibration study", "",
+             "Generated by `python -m reports.study table`. Criteria hardened for issue 15 "
+             f"(docs/calibration.md) and frozen before this stage; {len(keys)} claims. Stage `strength`: the "
+             "diffusion strength D0 jointly with the initial amplitude, the machine stiffness, the yield law "
+             f"and the diffusion form, screened at 100 cells ({len(screen)} points, {wall:.0f} min of wall "
+             "time on 2 worker processes under nice on a shared machine), the best confirmed at 200 cells "
+             "with the 100-800-cell and tight-tolerance checks and the rounding-size perturbations "
+             "(stage `strength-confirm`"
+             + (f", {len(confirm)} points, "
+                f"{sum(float(r['wall_time_s']) for r in confirm) / 60:.0f} min" if confirm else "")  # type: ignore[arg-type]
+             + ").", "", "![trade-off](study/tradeoff.png)", "",
+             "## Screened points (100 cells; D2 and D3 without their grid checks)", "",
+             "| form | yield law | D0 | a | G_eff/G | passed | headline | D2 | B1 | V1 | I3 | I4 | I5 | I11 "
+             "| events 10/s (late) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(screen, key=lambda r: (str(r.get("diffusion")), str(r["law"]), float(r["D0"]),  # type: ignore[arg-type]
+                                           -float(r["geff_ratio"]), float(r["init_amplitude"]))):  # type: ignore[arg-type]
+        v = r["verdicts"]
+        s = r["summary"]["r10-frictional-unvibrated"]  # type: ignore[index]
+        lines.append(f"| {r.get('diffusion')} | {r['law']} | {float(r['D0']):g} | {r['init_amplitude']:g} | "  # type: ignore[arg-type]
+                     f"{r['geff_ratio']:g} | {r['passed']} | {headline_passed(r)} | "
+                     + " | ".join(str(v[k]) for k in ("D2", "B1", "V1", "I3", "I4", "I5", "I11"))  # type: ignore[index]
+                     + f" | {s['events']} ({s.get('late', '-')}) |")  # type: ignore[index,union-attr]
+    if confirm:
+        lines += ["", "## Confirmed at 200 cells (all checks)", "",
+                  "| claim | " + " | ".join(str(r["label"]) for r in confirm) + " |",
+                  "|---|" + "---|" * len(confirm)]
+        for k in keys:
+            lines.append(f"| {k} | " + " | ".join(str(r["verdicts"][k]) for r in confirm) + " |")  # type: ignore[index]
+        lines.append("| passed | " + " | ".join(str(r["passed"]) for r in confirm) + " |")
+        lines.append("| headline passed (of " + str(len(HEADLINE)) + ") | "
+                     + " | ".join(str(headline_passed(r)) for r in confirm) + " |")
+        ok = [r for r in confirm if eligible(r)]
+        if ok:
+            chosen = sorted(ok, key=lambda r: rank_key(record_point(r), r))[0]
+            lines += ["", "**Chosen by the selection rule (every headline claim required): "
+                      f"{chosen['label']}, {chosen['passed']} claims.**"]
+        else:
+            lines += ["", "**No confirmed point reproduces every headline claim (D1-D5, D8): the rule "
+                      "chooses none of them.**"]
+        lines += ["", "Measured values of D2, D3, I1, I5, I11:", ""]
+        for r in confirm:
+            for k in ("D2", "D3", "I1", "I5", "I11"):
+                lines.append(f"- {r['label']}, {k}: {r['values'][k]}")  # type: ignore[index]
     return "\n".join(lines)
 
 
@@ -503,7 +647,7 @@ def diffusion_markdown(records: Sequence[dict[str, object]], grid: Sequence[dict
     if records:
         lines += ["| a | G_eff/G | passed | headline passed | not passed |", "|---|---|---|---|---|"]
         for r in sorted(records, key=lambda r: (float(r["init_amplitude"]), -float(r["geff_ratio"]))):  # type: ignore[arg-type]
-            fails = [k for k in keys if r["verdicts"][k] != "PASS"]  # type: ignore[index]
+            fails = [k for k in keys if r["verdicts"].get(k, "PASS") != "PASS"]  # type: ignore[union-attr]
             lines.append(f"| {r['init_amplitude']:g} | {r['geff_ratio']:g} | {r['passed']} | "
                          f"{headline_passed(r)} | {', '.join(fails)} |")
     if grid:
@@ -529,7 +673,8 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry."""
     ap = argparse.ArgumentParser(prog="python -m reports.study", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("stage", choices=("screen", "confirm", "diffusion", "robust", "table"))
+    ap.add_argument("stage", choices=("screen", "confirm", "diffusion", "robust", "strength",
+                                      "strength-confirm", "table"))
     ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     ap.add_argument("--finalists", type=int, default=3)
     ap.add_argument("--dir", type=Path, default=STUDY_DIR)
@@ -543,7 +688,19 @@ def main(argv: list[str] | None = None) -> int:
     screen_path, confirm_path = args.dir / "screen.jsonl", args.dir / "confirm.jsonl"
     diffusion_path, grid_path = args.dir / "diffusion.jsonl", args.dir / "diffusion-grid.json"
     robust_path = args.dir / "robust.jsonl"
-    if args.stage == "screen":
+    strength_path, strength_confirm_path = args.dir / "strength.jsonl", args.dir / "strength-confirm.jsonl"
+    if args.stage == "strength":
+        run_points(strength_points(), SCREEN, strength_path, args.workers, False, log)
+    elif args.stage == "strength-confirm":
+        screened = load(strength_path)
+        labels = {p.label for p in strength_points()}
+        recs = [r for r in screened.values() if r["label"] in labels]
+        top = sorted(recs, key=lambda r: rank_key(record_point(r), r))[:args.finalists]
+        todo = [record_point(r) for r in top]
+        todo += [record_point(screened[lab]) for lab in args.point
+                 if lab in screened and lab not in {p.label for p in todo}]
+        run_points(todo, full_resolution(), strength_confirm_path, args.workers, True, log)
+    elif args.stage == "screen":
         run_points(screen_points(), SCREEN, screen_path, args.workers, False, log)
     elif args.stage == "confirm":
         screen = load(screen_path)
@@ -588,7 +745,13 @@ def main(argv: list[str] | None = None) -> int:
         region_figure(screen, args.dir)
         out = HERE / "study.md"
         tmp = out.with_name(".study.md.partial")
-        tmp.write_text(markdown(screen, confirm, chosen, pool) + diffusion_markdown(diffusion, grid)
+        strength = [r for r in load(strength_path).values()]
+        strength_confirm = list(load(strength_confirm_path).values())
+        if strength:
+            tradeoff_figure(strength, args.dir)
+        tmp.write_text(strength_markdown(strength, strength_confirm)
+                       + "\n\n# Before the second hardening of the criteria (issue 15): 35 claims\n\n"
+                       + markdown(screen, confirm, chosen, pool) + diffusion_markdown(diffusion, grid)
                        + robust_markdown(list(robust.values())) + "\n")
         tmp.replace(out)
         log(f"wrote {out}")

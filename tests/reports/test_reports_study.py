@@ -120,3 +120,35 @@ def test_a_point_fixes_every_searched_quantity_whatever_the_preset_sets() -> Non
         assert resolved["machine_stiffness"] == pytest.approx(study.machine_stiffness(0.45), rel=1e-15)
     assert study.point("A=0.98,B=1.6", 0.05, 0.45).departures == 4  # linear: not the printed power
     assert study.point("A=0.98,B=1.6", 0.05, 0.45, "quadratic").departures == 3
+
+
+def test_the_strength_stage_spans_d0_from_a_hundredth_to_table_one_log_spaced() -> None:
+    d0 = sorted(study.STRENGTH_D0)
+    assert d0[0] <= 0.01 and d0[-1] == REGISTRY["D0"].default
+    import numpy as np
+
+    steps = np.diff(np.log10(d0))
+    assert steps.max() <= 0.5 + 1e-12  # at most half a decade between neighbours
+    pts = study.strength_points()
+    assert len({p.label for p in pts}) == len(pts)
+    for p in pts[:5] + pts[-5:]:
+        assert resolve("calibrated", p.overrides)["D0"] == p.D0
+    forms = {p.diffusion for p in pts}
+    assert forms == {"linear", "quadratic"}
+
+
+def test_a_d0_other_than_table_one_is_a_departure_and_is_in_the_label() -> None:
+    base = study.point("A=0.98,B=1.6", 0.05, 0.45)
+    weak = study.point("A=0.98,B=1.6", 0.05, 0.45, "linear", 0.1)
+    assert weak.departures == base.departures + 1
+    assert "D0=0.1" in weak.label and "D0" not in base.label
+    rec = {**record(weak, 30), "diffusion": "linear", "D0": 0.1}
+    assert study.record_point(rec) == weak
+
+
+def test_the_amended_rule_requires_every_headline_claim() -> None:
+    p = study.point("A=0.98,B=1.6", 0.05, 0.45)
+    full = record(p, len(claims.CLAIMS))
+    assert study.eligible(full)
+    missing = {**full, "verdicts": {**full["verdicts"], "D2": "INDETERMINATE"}}  # type: ignore[dict-item]
+    assert not study.eligible(missing)
