@@ -1,7 +1,16 @@
-"""Measures of localization and of stick-slip, as pure functions of the outputs."""
+"""Measures of localization and of stick-slip, as pure functions of the outputs.
+
+Stress drops are measured on the integrator's accepted steps where a run has a
+step record (``RunResult.steps``): the output samples, taken every
+``output_interval`` of strain, land anywhere in a slip and cut its peak and
+trough (at the default interval the 100/s drops come out 4 % short).  Only a
+run recorded without a step record (a layer stepped through an FMU, whose
+outputs are all there is) is measured on its output samples.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -147,32 +156,41 @@ def run_diagnostics(
     localization: np.ndarray,
     width: np.ndarray,
     drop_threshold: float = DROP_THRESHOLD,
+    steps: Mapping[str, np.ndarray] | None = None,
 ) -> RunDiagnostics:
     """Summarise a run from its output series (stress in Pa).
 
     The measures are taken in the sense of the imposed strain's largest
     excursion (see :func:`shear_sense`): a run sheared backwards gives the mirror image of the
     forward run (negative peak and steady stress, the same positive drop sizes
-    and recurrence strain).
+    and recurrence strain).  With ``steps`` (the run's step record: arrays
+    "strain" and "shear_stress" at every accepted step) the peak and the stress
+    drops are measured on the steps, the steady stress (a mean over strain) on
+    the evenly spaced output samples.
     """
     sense = shear_sense(strain)
     strain = sense * np.asarray(strain, dtype=float)
     stress = sense * np.asarray(stress, dtype=float)
-    i_peak = int(np.argmax(stress))
-    peak = float(stress[i_peak])
+    if steps is not None and len(steps["strain"]) >= 3:
+        e_drop = sense * np.asarray(steps["strain"], dtype=float)
+        s_drop = sense * np.asarray(steps["shear_stress"], dtype=float)
+    else:
+        e_drop, s_drop = strain, stress
+    i_peak = int(np.argmax(s_drop))
+    peak = float(s_drop[i_peak])
     # the tail starts on an output point; a relative margin of 1e-9 of the range keeps that point
     # in whatever the rounding of the strain series (a mirrored run must select the same samples)
     span = strain[-1] - strain[0]
     tail = strain >= strain[-1] - STEADY_FRACTION * span - 1e-9 * abs(span)
     steady = float(np.mean(stress[tail]))
-    drops = stress_drops(strain, stress, drop_threshold * max(abs(peak), 1e-300))
+    drops = stress_drops(e_drop, s_drop, drop_threshold * max(abs(peak), 1e-300))
     events = drops[1:]
     sizes = [d.size for d in events]
     peaks = [d.strain_peak for d in events]
     recurrence = float(np.mean(np.diff(peaks))) if len(peaks) >= 2 else float("nan")
     return RunDiagnostics(
         peak_stress=sense * peak,
-        strain_at_peak=sense * float(strain[i_peak]),
+        strain_at_peak=sense * float(e_drop[i_peak]),
         steady_stress=sense * steady,
         n_drops=len(drops),
         stick_slip_events=len(events),
