@@ -1,0 +1,91 @@
+/* The layer's numerics as a plain shared library (no FMI), for the tests that hold
+ * the C code against the compiled engine and for the benchmarks: exported entry
+ * points over stz_model.h, stz_bdf.h and stz_layer.h. */
+#include <stdlib.h>
+
+#include "stz_layer.h"
+
+#define EXPORT __attribute__((visibility("default")))
+
+EXPORT void stzx_point(double chi, double mu, double sr, double rho, const double *c, double *out) {
+    stz_point(chi, mu, sr, rho, c, out);
+}
+
+EXPORT void stzx_rhs(int n, const double *x, double sr, double rho, const double *c, double *g, double *out) {
+    double *w = malloc(sizeof(double) * 3 * (size_t)n);
+    stz_rhs(n, x, sr, rho, c, g, out, w);
+    free(w);
+}
+
+EXPORT void stzx_plastic_rates(int n, const double *x, double sr, double rho, const double *c, double *g) {
+    double *w = malloc(sizeof(double) * 4 * (size_t)n);
+    stz_plastic_rates(n, x, sr, rho, c, g, w + 3 * (size_t)n, w);
+    free(w);
+}
+
+EXPORT void stzx_jacobian(int n, const double *x, double sr, double rho, const double *c, double *jac) {
+    double *w = malloc(sizeof(double) * 4 * (size_t)n);
+    stz_jacobian(n, x, sr, rho, c, w, jac);
+    free(w);
+}
+
+EXPORT int stzx_factor_solve(int n, const double *jac, double ch, double *lu, long *ipiv, double *b) {
+    if (!stz_factor(n, jac, ch, lu, ipiv)) return 0;
+    stz_solve(n, jac, lu, ipiv, b);
+    return 1;
+}
+
+EXPORT double stzx_localization_fraction(int n, const double *y, const double *g, double window, double L) {
+    return stz_localization_fraction(n, y, g, window, L);
+}
+
+EXPORT double stzx_band_width(int n, const double *y, const double *g) { return stz_band_width(n, y, g); }
+
+EXPORT void stzx_coefficients(double *alpha, double *gamma, double *error_const) {
+    stz_bdf_coefficients(alpha, gamma, error_const);
+}
+
+EXPORT void stzx_constants(const double *params, double *c) { stz_constants(params, c); }
+
+EXPORT stz_layer *stzx_layer_new(const double *params) {
+    stz_layer *L = malloc(sizeof *L);
+    if (L && !stz_layer_init(L, params)) {
+        free(L);
+        return NULL;
+    }
+    return L;
+}
+
+EXPORT void stzx_layer_free(stz_layer *L) {
+    if (!L) return;
+    stz_layer_free(L);
+    free(L);
+}
+
+EXPORT int stzx_layer_advance(stz_layer *L, double dt, double sr, double rho, char *msg, size_t len) {
+    return stz_layer_advance(L, dt, sr, rho, msg, len);
+}
+
+/* time, next step, the state vector (n + 3), the outputs (STZ_N_OUT) and the counters (4) */
+EXPORT void stzx_layer_read(const stz_layer *L, double *time_next, double *x, double *out, long *counters,
+                            double *gpl) {
+    int i;
+    time_next[0] = L->time;
+    time_next[1] = L->next_step;
+    for (i = 0; i < L->n + 3; i++) x[i] = L->x[i];
+    for (i = 0; i < STZ_N_OUT; i++) out[i] = L->out[i];
+    for (i = 0; i < 4; i++) counters[i] = L->counters[i];
+    for (i = 0; i < L->n; i++) gpl[i] = L->gpl[i];
+}
+
+EXPORT int stzx_param_count(void) { return STZP_COUNT; }
+
+EXPORT const stz_param *stzx_param(int i) { return i >= 0 && i < STZP_COUNT ? &STZ_PARAMS[i] : NULL; }
+
+EXPORT int stzx_loader_param_count(void) { return LDRP_COUNT; }
+
+EXPORT const stz_param *stzx_loader_param(int i) { return i >= 0 && i < LDRP_COUNT ? &LOADER_PARAMS[i] : NULL; }
+
+EXPORT int stzx_preset_count(void) { return STZ_N_PRESETS; }
+
+EXPORT const stz_preset *stzx_preset(int i) { return i >= 0 && i < STZ_N_PRESETS ? &STZ_PRESETS[i] : NULL; }

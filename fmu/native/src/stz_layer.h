@@ -1,0 +1,58 @@
+/* The gouge layer as a stepper, in C (stz_core/layer.py's GougeLayer on the
+ * compiled engine, stz_core/engine_compiled.py): built from a resolved
+ * parameter set, advanced by dt with the inputs held over the step, its state
+ * copied out and restored exactly. */
+#ifndef STZ_LAYER_H
+#define STZ_LAYER_H
+
+#include <stddef.h>
+
+#include "stz_bdf.h"
+#include "stz_model.h"
+#include "stz_registry.h"
+
+/* The scalar outputs, in the order of fmu/gouge_model.py's OUTPUTS. */
+enum { STZ_O_SHEAR_STRESS, STZ_O_SLIP, STZ_O_LOCALIZATION_FRACTION, STZ_O_MU, STZ_O_BAND_WIDTH,
+       STZ_O_CHI_MAX, STZ_O_CHI_MEAN, STZ_O_MEAN_PLASTIC_STRAIN_RATE, STZ_O_STRAIN, STZ_N_OUT };
+
+/* advance's results */
+#define STZ_OK 0
+#define STZ_BAD_INPUT 1
+#define STZ_SOLVER_ERROR 2
+
+typedef struct {
+    int n;                    /* cells */
+    double params[STZP_COUNT]; /* the resolved parameter set (choices by index) */
+    double c[STZ_N_CONST];    /* kernels.constants_array */
+    double rtol, atol;
+    /* the state (layer.LayerState) */
+    double time;
+    double *x;          /* n + 3 */
+    double next_step;   /* the step the integrator tries next; 0: none yet */
+    double strain_rate, rho;
+    /* outputs at the state */
+    double out[STZ_N_OUT];
+    double *gpl;        /* n plastic rates */
+    double *y;          /* n cell centres */
+    long counters[4];   /* nfev, njev, nlu, nsteps */
+    stz_bdf bdf;
+    double *x_new;      /* n + 3 scratch */
+    double *w;          /* 4 n scratch */
+} stz_layer;
+
+/* The model constants of a resolved parameter set (kernels.constants_array of Model.from_params). */
+void stz_constants(const double *params, double *c);
+
+/* Build a layer from a resolved parameter set (registry order, choices by index):
+ * its initial state (eq. chi_init, mu = s(0)/p).  0 if out of memory. */
+int stz_layer_init(stz_layer *L, const double *params);
+void stz_layer_free(stz_layer *L);
+
+/* Advance by dt with (strain_rate, rho) held (GougeLayer.advance): STZ_OK, or
+ * STZ_BAD_INPUT / STZ_SOLVER_ERROR with the message in msg and the state unchanged. */
+int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len);
+
+/* Recompute the outputs of the current state (after a state was installed). */
+void stz_layer_update_outputs(stz_layer *L);
+
+#endif

@@ -1,0 +1,54 @@
+"""Shared set-up of the native-FMU tests: the layer's C library and the native
+FMUs, each built once per session from the working tree into a temporary folder."""
+
+from __future__ import annotations
+
+import ctypes
+from typing import Any
+
+import pytest
+
+from fmu.native.clayer import NativeLib
+
+_CACHE: dict[str, Any] = {}
+
+
+def native_lib(tmp_path_factory: pytest.TempPathFactory) -> NativeLib:
+    """The layer's numerics compiled with the native flags, once per session."""
+    if "lib" not in _CACHE:
+        _CACHE["lib"] = NativeLib(tmp_path_factory.mktemp("native_lib"))
+    return _CACHE["lib"]
+
+
+def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """The native FMUs (``stz fmu build --native``'s build), once per session."""
+    if "fmus" not in _CACHE:
+        from fmu.native.pack import build_native
+
+        _CACHE["fmus"] = build_native(tmp_path_factory.mktemp("native_fmus"))
+    return _CACHE["fmus"]
+
+
+class CParam(ctypes.Structure):
+    """stz_param of fmu/native/src/stz_params.h."""
+
+    _fields_ = [
+        ("name", ctypes.c_char_p), ("unit", ctypes.c_char_p), ("description", ctypes.c_char_p),
+        ("kind", ctypes.c_int), ("default", ctypes.c_double), ("has_min", ctypes.c_int),
+        ("has_max", ctypes.c_int), ("min", ctypes.c_double), ("max", ctypes.c_double),
+        ("min_inclusive", ctypes.c_int), ("max_inclusive", ctypes.c_int), ("n_choices", ctypes.c_int),
+        ("choices", ctypes.POINTER(ctypes.c_char_p)),
+    ]
+
+
+class CPresetValue(ctypes.Structure):
+    """stz_preset_value."""
+
+    _fields_ = [("index", ctypes.c_int), ("value", ctypes.c_double)]
+
+
+class CPreset(ctypes.Structure):
+    """stz_preset."""
+
+    _fields_ = [("name", ctypes.c_char_p), ("n_values", ctypes.c_int),
+                ("values", ctypes.POINTER(CPresetValue))]
