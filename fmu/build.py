@@ -36,6 +36,7 @@ import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from pythonfmu.builder import FmuBuilder
 from pythonfmu3.builder import FmuBuilder as Fmu3Builder
@@ -310,3 +311,11 @@ def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildRe
     stop = StzGouge.default_experiment.stop_time
     ssp = write_ssp(out, [gouge, loader], float(stop), {k: dict(v) for k, v in BASE_UNITS.items()})
     return BuildResult(gouge, loader, ssp, digest, gouge3)
+
+
+def build_native_fmus(out_dir: Path | str = "dist") -> Any:
+    """Build the native (C) FMUs into ``out_dir`` with the system C compiler
+    (:func:`fmu.native.pack.build_native`; ``stz fmu build --native``)."""
+    from .native.pack import build_native
+
+    return build_native(out_dir, fmi3=False)

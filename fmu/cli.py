@@ -20,6 +20,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                       "FMI 3.0 StzGouge3.fmu")
     b.add_argument("--out", type=Path, default=Path("dist"), metavar="DIR",
                    help="output folder (default: dist); other files in it are kept")
+    b.add_argument("--native", action="store_true",
+                   help="build the native FMUs instead (C, no Python inside: StzGouge.fmu, "
+                        "SpringBlockLoader.fmu, StzGouge3.fmu, with their C sources), compiled with the "
+                        "system C compiler 'cc' for this platform")
     b.set_defaults(func=cmd_build)
 
     c = sub.add_parser("cosim", help="co-simulate the gouge FMU on the spring-block loader FMU (fmpy)")
@@ -49,6 +53,19 @@ def cmd_build(args: argparse.Namespace) -> int:
     from stz_core.results import check_writable_folder
 
     check_writable_folder(args.out)
+    if args.native:
+        from stz_core.cli import CLIError
+
+        from .build import build_native_fmus
+        from .native.compile import CompileError, CompilerMissingError
+
+        try:
+            native = build_native_fmus(args.out)
+        except (CompilerMissingError, CompileError) as exc:
+            raise CLIError(str(exc).splitlines()[0]) from None
+        for path in (native.gouge, native.loader, native.gouge3):
+            print(path)
+        return 0
     from .build import build
 
     result = build(args.out)

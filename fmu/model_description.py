@@ -9,7 +9,7 @@ It also checks that every variable carries a description.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 #: SI base-unit exponents of every unit the FMUs use ("1" is dimensionless).
@@ -50,13 +50,19 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
-def annotate(xml_text: bytes, info: Mapping[str, VariableInfo]) -> bytes:
+def annotate(xml_text: bytes, info: Mapping[str, VariableInfo], sources: Sequence[str] = ()) -> bytes:
     """Return ``xml_text`` with units, unit definitions and ranges added.
 
     ``info`` must name every variable; a unit not in :data:`BASE_UNITS` or a
     variable without a description raises :class:`ModelDescriptionError`.
+    ``sources`` (the native FMUs' C files under ``sources/``) are listed in
+    ``CoSimulation/SourceFiles``.
     """
     root = ET.fromstring(xml_text)
+    if sources:
+        files = ET.SubElement(root.find("CoSimulation"), "SourceFiles")
+        for name in sources:
+            ET.SubElement(files, "File", {"name": name})
     used: set[str] = set()
     variables = root.find("ModelVariables")
     if variables is None:

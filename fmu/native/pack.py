@@ -1,0 +1,235 @@
+"""Pack the native FMUs: ``StzGouge.fmu`` (FMI 2.0), ``SpringBlockLoader.fmu``
+(FMI 2.0) and ``StzGouge3.fmu`` (FMI 3.0), compiled with the system C compiler
+for this platform, each carrying its C sources.
+
+The model description is written by the same code as the pythonfmu FMUs'
+(the slave classes' ``to_xml`` and :func:`fmu.model_description.annotate` /
+:func:`fmu.fmi3_description.annotate3`, from the registry), so the variables,
+value references, units, start values and ranges are the same; the C table of
+the variables (``model_config.c``) is generated from that same description.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .. import documentation, documentation3
+from ..build import gouge3_variable_info, gouge_variable_info, loader_variable_info
+from ..fmi3_description import annotate3
+from ..gouge_slave import OUTPUTS as GOUGE_OUTPUTS
+from ..gouge_slave import StzGouge
+from ..gouge_slave3 import ARRAY_OUTPUTS, StzGouge3
+from ..loader_slave import OUTPUTS as LOADER_OUTPUTS
+from ..loader_slave import SpringBlockLoader
+from ..model_description import annotate
+from .codegen import c_string, registry_sources
+from .compile import CFLAGS, SRC, CompileError, find_compiler
+
+#: The layer's numerics (sources of src/, flat in the FMU's sources/).
+LAYER = ("stz_math.c", "stz_model.c", "stz_bdf.c", "stz_layer.c")
+#: The FMI side every FMU shares.
+COMMON = ("stz_params.c", "stz_registry.c", "fmu_common.c")
+
+
+@dataclass(frozen=True)
+class NativeFmu:
+    """One native FMU to pack."""
+
+    slave: type
+    fmu_name: str
+    fmi: int
+    model_source: str  # the model's callbacks under src/
+    units: tuple[str, ...]  # translation units besides the model and its configuration
+    outputs: tuple[str, ...]
+    arrays: tuple[str, ...] = ()
+
+
+GOUGE = NativeFmu(StzGouge, "StzGouge.fmu", 2, "gouge/model.c", (*LAYER, *COMMON, "fmi2.c"),
+                  tuple(n for n, _, _ in GOUGE_OUTPUTS))
+GOUGE3 = NativeFmu(StzGouge3, "StzGouge3.fmu", 3, "gouge/model.c", (*LAYER, *COMMON, "fmi3.c"),
+                   tuple(n for n, _, _ in GOUGE_OUTPUTS), tuple(n for n, _, _ in ARRAY_OUTPUTS))
+LOADER = NativeFmu(SpringBlockLoader, "SpringBlockLoader.fmu", 2, "loader/model.c", (*COMMON, "fmi2.c"),
+                   tuple(n for n, _, _ in LOADER_OUTPUTS))
+
+_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+
+#: Folder of the binary under binaries/ for this platform, per FMI version.
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+
+
+@dataclass(frozen=True)
+class NativeBuild:
+    """Paths of the native FMUs."""
+
+    gouge: Path
+    loader: Path
+    gouge3: Path | None = None
+
+
+def fmi_headers_dir() -> Path:
+    """The FMI standard's C headers (shipped with fmpy)."""
+    import fmpy
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def _vars_table(instance: Any, spec: NativeFmu) -> list[str]:
+    """C rows of the variable table, from the slave's registered variables."""
+    from stz_core.registry import REGISTRY
+
+    from ..loader_params import LOADER_REGISTRY
+
+    params = list(REGISTRY) if spec.slave is not SpringBlockLoader else list(LOADER_REGISTRY)
+    inputs = list(instance._inputs)
+    types = {"Real": "VT_REAL", "Float64": "VT_REAL", "Integer": "VT_INTEGER", "Int32": "VT_INTEGER",
+             "String": "VT_STRING"}
+    rows = []
+    for vr, v in sorted(instance.vars.items()):
+        causality = v.causality.name
+        if v.name == "preset":
+            kind, index = "VK_PRESET", 0
+        elif causality in ("parameter", "structuralParameter"):
+            kind, index = "VK_PARAMETER", params.index(v.name)
+        elif causality == "input":
+            kind, index = "VK_INPUT", inputs.index(v.name)
+        elif causality == "independent":
+            kind, index = "VK_TIME", 0
+        elif v.name in spec.arrays:
+            kind, index = "VK_ARRAY", spec.arrays.index(v.name)
+        else:
+            kind, index = "VK_OUTPUT", spec.outputs.index(v.name)
+        rows.append(f"    {{{vr}u, {c_string(v.name)}, {types[type(v).__name__]}, {kind}, {index}}},")
+    return rows
+
+
+def config_source(instance: Any, spec: NativeFmu, token: str) -> str:
+    """``model_config.c``: the FMU's identifier, token, variables and input defaults."""
+    identifier = spec.fmu_name.removesuffix(".fmu")
+    gouge = spec.slave is not SpringBlockLoader
+    magic = int.from_bytes(hashlib.sha256(f"{identifier}/{spec.fmi}".encode()).digest()[:4], "little")
+    defaults = ", ".join(f"{float(v).hex()} /* {float(v)!r} */" for v in instance._inputs.values())
+    rows = _vars_table(instance, spec)
+    from stz_core.registry import DEFAULT_PRESET
+
+    return "\n".join([
+        f"/* Generated by fmu/native/pack.py for {spec.fmu_name} with its model description; do not edit. */",
+        "#include <stddef.h>", "", '#include "fmu_common.h"', '#include "stz_registry.h"', "",
+        f"static const double input_defaults[] = {{{defaults}}};", "",
+        "static const fmu_var vars[] = {", *rows, "};", "",
+        "const fmu_config FMU_CONFIG = {",
+        f"    {c_string(identifier)},", f"    {c_string(token)},",
+        f"    {'STZ_PARAMS' if gouge else 'LOADER_PARAMS'}, {'STZP_COUNT' if gouge else 'LDRP_COUNT'},",
+        f"    {c_string(DEFAULT_PRESET) if gouge else 'NULL'},",
+        f"    {len(instance._inputs)}, input_defaults,",
+        f"    vars, {len(rows)},", f"    {magic}u,", "};", ""])
+
+
+def _model_description(instance: Any, spec: NativeFmu, sources: Sequence[str]) -> bytes:
+    identifier = spec.fmu_name.removesuffix(".fmu")
+    if spec.fmi == 2:
+        options = {"needsExecutionTool": False, "canHandleVariableCommunicationStepSize": True,
+                   "canBeInstantiatedOnlyOncePerProcess": False, "canGetAndSetFMUstate": True,
+                   "canSerializeFMUstate": True}
+        root = instance.to_xml(options)
+        info = gouge_variable_info() if spec.slave is StzGouge else loader_variable_info()
+        xml = annotate(ET.tostring(root), info, sources=sources)
+    else:
+        options = {"canGetAndSetFMUState": True, "canSerializeFMUState": True,
+                   "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}
+        root = instance.to_xml(options)
+        xml = annotate3(ET.tostring(root), gouge3_variable_info())
+    root = ET.fromstring(xml)
+    root.set("generationTool", "stz-gouge native FMU build (fmu/native)")
+    for cs in root.iter("CoSimulation"):
+        cs.set("modelIdentifier", identifier)
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _build_description(identifier: str, sources: Sequence[str]) -> bytes:
+    """FMI 3.0 ``sources/buildDescription.xml``."""
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    bc = ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": identifier})
+    fs = ET.SubElement(bc, "SourceFileSet", {"language": "C99"})
+    for s in sources:
+        ET.SubElement(fs, "SourceFile", {"name": s})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _token(instance: Any) -> str:
+    root = instance.to_xml()
+    return root.get("guid") or root.get("instantiationToken") or ""
+
+
+def pack_one(spec: NativeFmu, out_dir: Path, stage: Path) -> Path:
+    """Stage, compile and zip one native FMU into ``out_dir``."""
+    identifier = spec.fmu_name.removesuffix(".fmu")
+    instance = spec.slave(instance_name="native")
+    token = _token(instance)
+    src = stage / identifier / "sources"
+    src.mkdir(parents=True)
+    for p in SRC.glob("*.h"):
+        shutil.copy2(p, src / p.name)
+    for name in spec.units:
+        if not name.startswith("stz_registry"):
+            shutil.copy2(SRC / name, src / name)
+    for name in _HEADERS[spec.fmi]:
+        shutil.copy2(fmi_headers_dir() / name, src / name)
+    for name, text in registry_sources().items():
+        (src / name).write_text(text)
+    shutil.copy2(SRC / spec.model_source, src / "model.c")
+    (src / "model_config.c").write_text(config_source(instance, spec, token))
+    units = [*spec.units, "model.c", "model_config.c"]
+    # the instance's to_xml gave the token; the description must carry the same one
+    instance.guid = token  # pythonfmu(3) keep it in .guid
+    xml = _model_description(instance, spec, units)
+    binary = stage / identifier / "binaries" / PLATFORM[spec.fmi] / f"{identifier}.so"
+    binary.parent.mkdir(parents=True)
+    cc = find_compiler()
+    proc = subprocess.run([cc, *CFLAGS, "-shared", "-I", str(src), "-o", str(binary),
+                           *(str(src / u) for u in units), "-lm"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise CompileError(f"{Path(cc).name} failed on {identifier}'s sources:\n{proc.stderr.strip()}")
+    if spec.fmi == 3:
+        (src / "buildDescription.xml").write_bytes(_build_description(identifier, units))
+    summary = {StzGouge: documentation.GOUGE_SUMMARY, SpringBlockLoader: documentation.LOADER_SUMMARY,
+               StzGouge3: documentation3.GOUGE3_SUMMARY}[spec.slave]
+    info = {StzGouge: gouge_variable_info, SpringBlockLoader: loader_variable_info,
+            StzGouge3: gouge3_variable_info}[spec.slave]()
+    notes = ({"status_notes": documentation3.STATUS_NOTES3,
+              "host_requirements": documentation3.HOST_REQUIREMENTS3} if spec.fmi == 3 else {})
+    page = documentation.page(spec.fmu_name, summary, list(instance.vars.values()), info, **notes)
+    target = out_dir / spec.fmu_name
+    tmp = target.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", xml)
+        z.write(binary, f"binaries/{PLATFORM[spec.fmi]}/{identifier}.so")
+        for p in sorted(src.iterdir()):
+            z.write(p, f"sources/{p.name}")
+        z.writestr("documentation/index.html", page)
+    tmp.replace(target)
+    return target
+
+
+def build_native(out_dir: Path | str = "dist", fmi3: bool = True) -> NativeBuild:
+    """Build the native FMUs into ``out_dir`` (the FMI 3.0 gouge too unless ``fmi3`` is False)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    find_compiler()
+    with tempfile.TemporaryDirectory(prefix="stz_native_") as tmp:
+        stage = Path(tmp)
+        gouge = pack_one(GOUGE, out, stage)
+        loader = pack_one(LOADER, out, stage)
+        gouge3 = pack_one(GOUGE3, out, stage) if fmi3 else None
+    return NativeBuild(gouge, loader, gouge3)

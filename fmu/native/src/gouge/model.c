@@ -1,0 +1,230 @@
+/* StzGouge's callbacks (fmu_common.h): the gouge layer of stz_layer.c under the
+ * registry's parameters and presets (fmu/gouge_model.py's model, natively).
+ * Inputs: strain_rate, rho (held over each step).  Outputs: stz_layer.h's
+ * STZ_O_*; arrays (FMI 3.0): chi, plastic_strain_rate, y. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_common.h"
+#include "stz_layer.h"
+
+enum { IN_STRAIN_RATE, IN_RHO };
+enum { ARR_CHI, ARR_PLASTIC_STRAIN_RATE, ARR_Y };
+
+typedef struct {
+    stz_layer layer;
+    double *nan_profile; /* n_cells NaNs: a profile asked for before the grid is built */
+    size_t nan_length;
+} gouge;
+
+#define G ((gouge *)c->model)
+
+/* registry.check_consistency */
+static int consistent(const double *v, char *msg, size_t len) {
+    double mu0_min = v[STZP_A] - v[STZP_B] * v[STZP_chi_hat];
+    if (mu0_min <= 0.0) {
+        snprintf(msg, len, "parameters 'A', 'B', 'chi_hat': the yield parameter mu0 = A - B chi_hat = %g must "
+                           "be positive", mu0_min);
+        return -1;
+    }
+    return 0;
+}
+
+static int preset_index(const char *name) {
+    int i;
+    for (i = 0; name && i < STZ_N_PRESETS; i++)
+        if (strcmp(name, STZ_PRESETS[i].name) == 0) return i;
+    return -1;
+}
+
+/* registry.resolve(preset, overrides): defaults, the preset, then exactly the parameters set */
+static int resolve(fmu_instance *c, double *out, char *msg, size_t len) {
+    int i, k = preset_index(c->preset);
+    if (k < 0) {
+        char known[400] = "";
+        for (i = 0; i < STZ_N_PRESETS; i++) {
+            if (i) strcat(known, ", ");
+            strncat(known, STZ_PRESETS[i].name, sizeof known - strlen(known) - 3);
+        }
+        snprintf(msg, len, "unknown preset '%.80s' (known: %s)", c->preset ? c->preset : "", known);
+        return -1;
+    }
+    for (i = 0; i < STZP_COUNT; i++) out[i] = STZ_PARAMS[i].def;
+    for (i = 0; i < STZ_PRESETS[k].n_values; i++) out[STZ_PRESETS[k].values[i].index] = STZ_PRESETS[k].values[i].value;
+    for (i = 0; i < STZP_COUNT; i++) {
+        const stz_param *p = &STZ_PARAMS[i];
+        if (!c->set[i]) continue;
+        if (p->kind == STZ_KIND_CHOICE) {
+            int j = stz_param_choice(p, c->strings[i], msg, len);
+            if (j < 0) return -1;
+            out[i] = j;
+        } else if (stz_param_validate(p, c->values[i], &out[i], msg, len)) {
+            return -1;
+        }
+    }
+    return consistent(out, msg, len);
+}
+
+static void show(fmu_instance *c, const double *params) {
+    int i;
+    for (i = 0; i < STZP_COUNT; i++) {
+        const stz_param *p = &STZ_PARAMS[i];
+        c->values[i] = params[i];
+        if (p->kind == STZ_KIND_CHOICE) {
+            char *s = malloc(strlen(p->choices[(int)params[i]]) + 1);
+            if (s) {
+                strcpy(s, p->choices[(int)params[i]]);
+                free(c->strings[i]);
+                c->strings[i] = s;
+            }
+        }
+    }
+}
+
+int model_instantiate(fmu_instance *c) {
+    double params[STZP_COUNT];
+    char msg[300];
+    c->model = calloc(1, sizeof(gouge));
+    if (!c->model) return 0;
+    if (resolve(c, params, msg, sizeof msg) != 0 || !stz_layer_init(&G->layer, params)) {
+        free(c->model);
+        c->model = NULL;
+        return 0;
+    }
+    return 1;
+}
+
+void model_free(fmu_instance *c) {
+    if (!c->model) return;
+    stz_layer_free(&G->layer);
+    free(G->nan_profile);
+    free(c->model);
+    c->model = NULL;
+}
+
+int model_initialize(fmu_instance *c, char *msg, size_t len) {
+    double params[STZP_COUNT];
+    stz_layer fresh;
+    if (resolve(c, params, msg, len) != 0) return -1;
+    if (!stz_layer_init(&fresh, params)) {
+        snprintf(msg, len, "the model could not be built (out of memory for %d cells)", (int)params[STZP_n_cells]);
+        return -1;
+    }
+    stz_layer_free(&G->layer);
+    G->layer = fresh;
+    show(c, params);
+    return 0;
+}
+
+int model_step(fmu_instance *c, double t, double h, char *msg, size_t len) {
+    int status = stz_layer_advance(&G->layer, h, c->inputs[IN_STRAIN_RATE], c->inputs[IN_RHO], msg, len);
+    return status == STZ_OK ? FMU_OK : FMU_DISCARD;
+}
+
+double model_output(fmu_instance *c, int index) {
+    return index >= 0 && index < STZ_N_OUT ? G->layer.out[index] : NAN;
+}
+
+size_t model_array(fmu_instance *c, int index, const double **data) {
+    stz_layer *L = &G->layer;
+    double n = c->values[STZP_n_cells];
+    if (n == L->n) {
+        *data = index == ARR_CHI ? L->x : index == ARR_PLASTIC_STRAIN_RATE ? L->gpl : L->y;
+        return (size_t)L->n;
+    }
+    /* n_cells set but the grid not built yet: as many NaNs as n_cells says, within its range */
+    {
+        size_t want = n > 0.0 ? (size_t)(n < STZ_PARAMS[STZP_n_cells].max ? n : STZ_PARAMS[STZP_n_cells].max) : 0;
+        if (want > G->nan_length) {
+            double *p = realloc(G->nan_profile, sizeof(double) * want);
+            size_t i;
+            if (!p) {
+                *data = NULL;
+                return 0;
+            }
+            for (i = 0; i < want; i++) p[i] = NAN;
+            G->nan_profile = p;
+            G->nan_length = want;
+        }
+        *data = G->nan_profile;
+        return want;
+    }
+}
+
+/* model part of a state: n, the layer's parameters, time, next step, inputs last held, x */
+#define HEAD (1 + STZP_COUNT + 4)
+
+size_t model_state_size(fmu_instance *c) { return HEAD + (size_t)G->layer.n + 3; }
+
+void model_state_save(fmu_instance *c, double *buf) {
+    stz_layer *L = &G->layer;
+    buf[0] = L->n;
+    memcpy(buf + 1, L->params, sizeof(double) * STZP_COUNT);
+    buf[1 + STZP_COUNT] = L->time;
+    buf[2 + STZP_COUNT] = L->next_step;
+    buf[3 + STZP_COUNT] = L->strain_rate;
+    buf[4 + STZP_COUNT] = L->rho;
+    memcpy(buf + HEAD, L->x, sizeof(double) * (L->n + 3));
+}
+
+int model_state_prepare(fmu_instance *c, const double *buf, size_t n, void **prepared, char *msg, size_t len) {
+    const double *p = buf + 1;
+    stz_layer *L;
+    int i;
+    size_t k;
+    if (n < HEAD || !(buf[0] >= 3 && buf[0] <= STZ_PARAMS[STZP_n_cells].max) || buf[0] != floor(buf[0]) ||
+        n != HEAD + (size_t)buf[0] + 3 || p[STZP_n_cells] != buf[0]) {
+        snprintf(msg, len, "the layer's part of the state does not match its grid");
+        return -1;
+    }
+    for (i = 0; i < STZP_COUNT; i++) {
+        const stz_param *q = &STZ_PARAMS[i];
+        double v;
+        if (q->kind == STZ_KIND_CHOICE) {
+            if (!(p[i] >= 0 && p[i] < q->n_choices && p[i] == floor(p[i]))) {
+                snprintf(msg, len, "parameter '%s' of the saved layer is not one of its choices", q->name);
+                return -1;
+            }
+        } else if (stz_param_validate(q, p[i], &v, msg, len) || v != p[i]) {
+            return -1;
+        }
+    }
+    if (consistent(p, msg, len)) return -1;
+    for (k = HEAD - 4; k < n; k++)
+        if (!isfinite(buf[k])) {
+            snprintf(msg, len, "the layer state has values that are not finite");
+            return -1;
+        }
+    if (buf[2 + STZP_COUNT] < 0.0) {
+        snprintf(msg, len, "the integrator's next step %g s is negative", buf[2 + STZP_COUNT]);
+        return -1;
+    }
+    L = malloc(sizeof *L);
+    if (!L || !stz_layer_init(L, p)) {
+        free(L);
+        snprintf(msg, len, "out of memory for the saved layer");
+        return -1;
+    }
+    L->time = buf[1 + STZP_COUNT];
+    L->next_step = buf[2 + STZP_COUNT];
+    L->strain_rate = buf[3 + STZP_COUNT];
+    L->rho = buf[4 + STZP_COUNT];
+    memcpy(L->x, buf + HEAD, sizeof(double) * (L->n + 3));
+    stz_layer_update_outputs(L);
+    *prepared = L;
+    return 0;
+}
+
+void model_state_install(fmu_instance *c, void *prepared) {
+    stz_layer_free(&G->layer);
+    G->layer = *(stz_layer *)prepared;
+    free(prepared);
+}
+
+void model_state_discard(void *prepared) {
+    if (!prepared) return;
+    stz_layer_free(prepared);
+    free(prepared);
+}
