@@ -1,0 +1,105 @@
+"""The native FMUs in a host with no Python at all: a plain C master
+(tests/fmu/c_master/cosim_master.c, compiled here with the system C compiler)
+runs the native StzGouge on the native SpringBlockLoader through a stick-slip
+case with the coupling of ``stz cosim``, and must give ``stz cosim``'s answer;
+the libraries in the master's memory map must include no libpython."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from native_fixtures import native_fmus
+
+from fmu.cosim import loader_start_values
+from stz_core.cli import main
+from stz_core.diagnostics import stress_drops
+from stz_core.registry import resolve
+
+MASTER = Path(__file__).with_name("c_master") / "cosim_master.c"
+GOUGE = {"preset": "calibrated", "n_cells": 20}
+LOADER = {"stiffness": 5e9, "load_velocity": 0.2, "block_mass": 1e5}
+DT, N = 5e-4, 400
+COLUMNS = ("shear_stress", "slip", "strain", "mu", "strain_rate", "position", "velocity", "spring_stress")
+GOUGE_COLUMNS = {"shear_stress", "slip", "strain", "mu"}
+
+
+@pytest.fixture(scope="module")
+def native(tmp_path_factory):
+    return native_fmus(tmp_path_factory)
+
+
+def compile_master(tmp_path: Path) -> Path:
+    """The C master, built with the system C compiler."""
+    cc = shutil.which("cc")
+    assert cc, "a C compiler is needed to build the test master"
+    exe = tmp_path / "cosim_master"
+    subprocess.run([cc, "-std=c99", "-O1", "-g", "-Wall", "-Werror", "-o", str(exe), str(MASTER), "-ldl"],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+def _unpack(fmu: Path, into: Path) -> tuple[str, str, str, dict[str, object]]:
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(into)
+    md = read_model_description(str(fmu))
+    binary = into / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    return str(binary), (into / "resources").as_uri(), md.guid, {v.name: v for v in md.modelVariables}
+
+
+def master_command(exe: Path, native, tmp_path: Path, n_steps: int = N) -> tuple[list[str], list[str]]:
+    """The master's command line for the stick-slip case, and its output columns."""
+    g_bin, g_uri, g_guid, gv = _unpack(native.gouge, tmp_path / "gouge")
+    l_bin, l_uri, l_guid, lv = _unpack(native.loader, tmp_path / "loader")
+    lvalues = loader_start_values(resolve(preset="calibrated", overrides={"n_cells": 20}), LOADER)
+    sets = [f"gS:{gv['preset'].valueReference}={GOUGE['preset']}",
+            f"gI:{gv['n_cells'].valueReference}={GOUGE['n_cells']}",
+            *(f"lR:{lv[k].valueReference}={v!r}" for k, v in lvalues.items())]
+    outs = [f"og:{gv[c].valueReference}" if c in GOUGE_COLUMNS else f"ol:{lv[c].valueReference}"
+            for c in COLUMNS]
+    cmd = [str(exe), g_bin, g_uri, g_guid, l_bin, l_uri, l_guid, repr(DT), str(n_steps),
+           str(gv["shear_stress"].valueReference), str(gv["strain_rate"].valueReference),
+           str(lv["shear_stress"].valueReference), str(lv["strain_rate"].valueReference), *sets, *outs]
+    return cmd, [g_bin, l_bin]
+
+
+def test_a_c_master_without_python_runs_the_native_pair_like_stz_cosim(native, fmus, tmp_path):
+    exe = compile_master(tmp_path)
+    cmd, binaries = master_command(exe, native, tmp_path)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
+    env["MAPS_OUT"] = str(tmp_path / "maps.txt")
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    got = np.array([[float(x) for x in line.split(",")] for line in proc.stdout.split()])
+    assert got.shape == (N + 1, 1 + len(COLUMNS))
+    mapped = {line.split()[5] for line in (tmp_path / "maps.txt").read_text().splitlines()
+              if len(line.split()) > 5}
+    assert not [p for p in mapped if Path(p).name.startswith("libpython")], sorted(mapped)
+    assert set(binaries) <= mapped  # both native FMUs were loaded while the map was taken
+
+    # stz cosim on the pythonfmu FMUs, the same case
+    out = tmp_path / "cosim"
+    argv = ["cosim", "--fmu-dir", str(fmus.gouge.parent), "--preset", "calibrated",
+            *(f"--set={k}={v}" for k, v in GOUGE.items() if k != "preset"),
+            *(f"--loader={k}={v}" for k, v in LOADER.items()),
+            "--stop-time", repr(N * DT), "--step", repr(DT), "--out", str(out)]
+    assert main(argv) == 0
+    with (out / "cosim.csv").open() as f:
+        rows = [{k.split(" [")[0]: v for k, v in r.items()} for r in csv.DictReader(f)]
+    assert len(rows) == N + 1
+    for k, name in enumerate(COLUMNS, start=1):
+        ref = np.array([float(r[name]) for r in rows])
+        scale = np.abs(ref).max()
+        np.testing.assert_allclose(got[:, k], ref, rtol=1e-9, atol=1e-9 * scale, err_msg=name)
+    s = got[:, 1]
+    events = stress_drops(got[:, 3], s, 0.01 * s.max())
+    ref_s = np.array([float(r["shear_stress"]) for r in rows])
+    ref_events = stress_drops(np.array([float(r["strain"]) for r in rows]), ref_s, 0.01 * ref_s.max())
+    assert len(events) == len(ref_events) >= 3  # a stick-slip run, event for event
