@@ -37,8 +37,8 @@ N_F = 12
 # integer state iv
 I_ORDER, I_NEQ, I_LU, I_STATUS, I_NFEV, I_NJEV, I_NLU, I_NSTEPS, I_KEVAL, I_JAC_STALE = range(10)
 N_I = 10
-# status values
-RUNNING, FINISHED, TOO_SMALL_STEP = 0, 1, -1
+# status values (NOT_FINITE: the right-hand side at the start, and so the first step, is not finite)
+RUNNING, FINISHED, TOO_SMALL_STEP, NOT_FINITE = 0, 1, -1, -2
 
 _KAPPA = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
 GAMMA = np.concatenate(([0.0], np.cumsum(1.0 / np.arange(1, MAX_ORDER + 1))))
@@ -160,7 +160,9 @@ def init(x0, t0, t_bound, first_step, rtol, atol, inputs, c, D, fs, iv, jac, w, 
             h1 = math.sqrt(0.01 / max(d1, d2))
         h_abs = min(100.0 * h0, h1, interval)
     fs[F_H] = h_abs
-    _jac(fs, iv, x0, t0, c, w, jac)
+    start_finite = math.isfinite(h_abs) and h_abs > 0.0
+    for i in range(n3):
+        start_finite &= math.isfinite(f0[i])
     D[:, :] = 0.0
     D[0, :] = x0
     for i in range(n3):
@@ -168,7 +170,9 @@ def init(x0, t0, t_bound, first_step, rtol, atol, inputs, c, D, fs, iv, jac, w, 
     iv[I_ORDER] = 1
     iv[I_NEQ] = 0
     iv[I_LU] = 0
-    iv[I_STATUS] = RUNNING
+    iv[I_STATUS] = RUNNING if start_finite else NOT_FINITE
+    if start_finite:
+        _jac(fs, iv, x0, t0, c, w, jac)
 
 
 @njit
@@ -184,10 +188,16 @@ def _dense(D, order, t, h, t_eval, out):
 
 
 @njit
-def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, samples, max_steps, y):
+def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, samples, max_steps, y, rec):
     """Take up to ``max_steps`` steps (or until t_bound or a failure), filling
     ``samples[k]`` by dense output for every ``t_eval[k]`` passed; ``y`` receives
-    the state after the last accepted step."""
+    the state after the last accepted step and ``rec[:, j]`` the time, imposed
+    strain and mu after the j-th step of this call (``rec`` is (3, >= max_steps), or
+    (3, 0) for no record).  Returns the number of steps taken.
+
+    Every exit from the step loop is bounded: a step size that is not a number or
+    has fallen below ten spacings of t ends the integration (TOO_SMALL_STEP), as does
+    a step that no halving makes acceptable."""
     n3 = D.shape[1]
     y_predict = np.empty(n3)
     scale = np.empty(n3)  # holds 1 / (atol + rtol |x|)
@@ -219,7 +229,7 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
         error_norm = 0.0
         safety = 0.0
         while not accepted:
-            if h_abs < min_step:
+            if not h_abs >= min_step:  # also for a nan step size
                 iv[I_STATUS] = TOO_SMALL_STEP
                 return taken
             h = h_abs
@@ -316,8 +326,9 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
                 q = ec * d[i] * scale[i]
                 sq += q * q
             error_norm = math.sqrt(sq / n3)
-            if error_norm > 1.0:
-                factor = max(MIN_FACTOR, safety * detmath.powr(error_norm, -1.0 / (order + 1)))
+            if not error_norm <= 1.0:  # rejected, also for a nan error
+                factor = safety * detmath.powr(error_norm, -1.0 / (order + 1))
+                factor = factor if factor > MIN_FACTOR else MIN_FACTOR  # MIN_FACTOR for nan
                 h_abs *= factor
                 change_D(D, order, factor, work)
                 iv[I_NEQ] = 0
@@ -329,6 +340,10 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
         fs[F_T] = t_new
         fs[F_H] = h_abs
         iv[I_LU] = 1 if lu_valid else 0
+        if rec.shape[1] > taken:
+            rec[0, taken] = t_new
+            rec[1, taken] = x[n3 - 1]  # imposed strain gamma
+            rec[2, taken] = x[n3 - 3]  # mu
         taken += 1
         iv[I_NSTEPS] += 1
         for i in range(n3):

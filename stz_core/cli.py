@@ -68,6 +68,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Terminated as exc:
         print("stz: terminated", file=sys.stderr)
         return int(exc.code)  # type: ignore[arg-type]
+    except Exception as exc:
+        from .integrators import SolverError  # imported only here: the engine failed
+
+        if not isinstance(exc, SolverError):
+            raise
+        print(f"stz: error: {exc}", file=sys.stderr)  # a run that stopped making progress: exit 1
+        return 1
 
 
 if __name__ == "__main__":

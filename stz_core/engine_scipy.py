@@ -15,7 +15,7 @@ import numpy as np
 from scipy.sparse import csc_matrix
 
 from . import model as mdl
-from .integrators import LinearInputs, OnStep, Solution, SolverError, WorkCounters
+from .integrators import MAX_STEPS, LinearInputs, OnStep, Solution, SolverError, StepBudgetError, WorkCounters
 
 
 class ScipyIntegrator:
@@ -37,6 +37,8 @@ class ScipyIntegrator:
         first_step: float | None,
         t_eval: np.ndarray | None = None,
         on_step: OnStep | None = None,
+        max_steps: int | None = None,
+        record: bool = False,
     ) -> Solution:
         """See :class:`stz_core.integrators.Integrator`."""
         from scipy.integrate import BDF
@@ -50,16 +52,32 @@ class ScipyIntegrator:
             return mdl.jacobian(model, x, *inputs(t))
 
         fs = None if first_step is None else min(first_step, t1 - t0)
-        solver = BDF(fun, t0, x0, t1, rtol=self.rtol, atol=self.atol, jac=jac, first_step=fs)
+        try:
+            solver = BDF(fun, t0, x0, t1, rtol=self.rtol, atol=self.atol, jac=jac, first_step=fs)
+        except ValueError as exc:  # a state that is not finite
+            raise SolverError(f"integrator failed at t = {t0:.6g} s: {exc}") from None
         samples = None if t_eval is None else np.empty((len(t_eval), x0.size))
         counters = WorkCounters()
+        budget = MAX_STEPS if max_steps is None else int(max_steps)
+        n = model.n
+        rec: list[tuple[float, float, float]] = []
         k = 0
         while solver.status == "running":
-            with np.errstate(over="ignore", invalid="ignore"):
-                msg = solver.step()
+            if counters.nsteps >= budget:
+                raise StepBudgetError(
+                    f"integration stopped: the step budget of {budget} steps is spent at t = "
+                    f"{solver.t:.6g} s of {t1:.6g} s (step size {solver.h_abs:.3g} s)"
+                )
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                try:
+                    msg = solver.step()
+                except (ValueError, ArithmeticError, RuntimeError) as exc:  # e.g. a singular factor
+                    raise SolverError(f"integrator failed at t = {solver.t:.6g} s: {exc}") from None
             if solver.status == "failed":
                 raise SolverError(f"integrator failed at t = {solver.t:.6g} s: {msg}")
             counters.nsteps += 1
+            if record:
+                rec.append((solver.t, float(solver.y[n + 2]), float(solver.y[n])))
             if on_step is not None:
                 on_step(solver.t)
             if samples is not None and t_eval is not None and k < len(t_eval) and t_eval[k] <= solver.t:
@@ -74,4 +92,5 @@ class ScipyIntegrator:
         if samples is not None:
             samples[k:] = x
         hint = getattr(solver, "h_abs", None)
-        return Solution(x, float(hint) if hint else None, samples, counters)
+        steps = np.array(rec, dtype=float).reshape(-1, 3).T.copy() if record else None
+        return Solution(x, float(hint) if hint else None, samples, counters, steps)

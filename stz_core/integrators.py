@@ -13,7 +13,7 @@ to ``scipy`` with a one-line warning.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -25,7 +25,42 @@ OnStep = Callable[[float], None]
 
 
 class SolverError(RuntimeError):
-    """The time integrator could not complete a step; the layer state is unchanged."""
+    """The time integrator could not complete a step, or stopped making progress (a step
+    size below the resolution of the time, a state or right-hand side that is not a
+    number, the step budget spent); the layer state is unchanged.  The message is one
+    line; :func:`stz_core.run.run` and :meth:`stz_core.layer.GougeLayer.advance` add the
+    parameter values that differ from the registry's defaults."""
+
+
+class StepBudgetError(SolverError):
+    """An integration took more steps than its budget (:func:`step_budget`)."""
+
+
+#: Step budget per unit of accumulated imposed strain, and its floor and ceiling: a run (or one
+#: ``GougeLayer.advance``) that takes more steps ends with :class:`StepBudgetError`.  The
+#: converged stick-slip run of the benchmarks takes 18 600 steps over a strain of 7 at the
+#: default tolerance and 41 000 at rtol 1e-10, about 6 000 per unit strain.
+STEPS_PER_STRAIN = 100_000
+MIN_STEPS = 100_000
+MAX_STEPS = 2**23
+#: Bytes per entry of a run's step record (time, strain, shear stress as float64).
+STEP_RECORD_BYTES = 24
+
+
+def step_budget(strain: float) -> int:
+    """The step budget of an integration over ``strain`` of accumulated imposed strain:
+    STEPS_PER_STRAIN per unit strain, at least MIN_STEPS, at most MAX_STEPS."""
+    s = float(strain) if strain == strain else 0.0
+    return int(min(MAX_STEPS, max(MIN_STEPS, STEPS_PER_STRAIN * s)))
+
+
+def describe(params: Mapping[str, object]) -> str:
+    """The parameters that differ from the registry's defaults, as ``name=value`` (for
+    error messages: which run failed)."""
+    from .registry import DEFAULTS
+
+    diff = [f"{k}={params[k]!r}" for k in DEFAULTS if k in params and params[k] != DEFAULTS[k]]
+    return ", ".join(diff) if diff else "registry defaults"
 
 
 @dataclass
@@ -82,12 +117,15 @@ class LinearInputs:
 
 @dataclass
 class Solution:
-    """The end of one integration: final state, next step size, samples, work."""
+    """The end of one integration: final state, next step size, samples, work, and the
+    accepted steps (``steps``: (3, k) time, imposed strain x[-1] and mu x[n] after each
+    step, when asked for)."""
 
     x: np.ndarray
     next_step: float | None
     samples: np.ndarray | None
     counters: WorkCounters
+    steps: np.ndarray | None = None
 
 
 class Integrator(Protocol):
@@ -104,12 +142,16 @@ class Integrator(Protocol):
         first_step: float | None,
         t_eval: np.ndarray | None = None,
         on_step: OnStep | None = None,
+        max_steps: int | None = None,
+        record: bool = False,
     ) -> Solution:
         """Integrate from ``t0`` to ``t1``; raise :class:`SolverError` on failure.
 
         ``on_step`` is called with the time reached, at least every 0.5 % of
-        progress for the run's progress bar; an exception it raises stops the
-        integration.
+        progress for the run's progress bar and at least every 0.1 s of wall time;
+        an exception it raises stops the integration.  More than ``max_steps``
+        steps (default MAX_STEPS) raise :class:`StepBudgetError`.  With ``record`` the solution carries the
+        accepted steps.
         """
         ...
 

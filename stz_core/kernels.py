@@ -170,7 +170,8 @@ def _point(chi: float, mu: float, strain_rate: float, rho: float, c: np.ndarray,
 
 @njit
 def derived(c: np.ndarray, strain_rate: float, rho: float):
-    """The per-call constants of :func:`local_rates` (divisions by constants done once)."""
+    """The per-call constants of :func:`local_rates` (divisions by constants done once;
+    rho itself at [16], see the vibration part there)."""
     tau, R0 = c[C_TAU], c[C_R0]
     vib = rho > 0.0
     return (
@@ -178,7 +179,7 @@ def derived(c: np.ndarray, strain_rate: float, rho: float):
         max(rho, c[C_RHOFLOOR]) / (2.0 * R0), 4.0 * c[C_EPS0] * R0 / tau, 2.0 * R0, 1.0 / c[C_CHIHAT],
         c[C_XI0], c[C_TAUFR], 2.0 * c[C_EPS0] / (c[C_EPS1] * tau),
         c[C_A0] * rho / (c[C_EPS1] * tau) if vib else 0.0, c[C_QLOCAL] > 0.0, tau * strain_rate, tau,
-        1.0 / rho if vib else 0.0, 1.0 / c[C_CHITILDE],
+        rho, 1.0 / c[C_CHITILDE],
     )
 
 
@@ -271,7 +272,9 @@ def local_rates(x: np.ndarray, d, g: np.ndarray, src: np.ndarray, w: np.ndarray,
     if d[12] > 0.0:
         for i in range(n):
             q = d[15] * g[i] if d[13] else d[14]
-            src[i] += d[12] * (1.0 - exp_neg((q * q) * d[16]) * x[i] * d[17])  # vibration part
+            # q^2 / rho by a division, not times a reciprocal: 1 / rho overflows to inf for a
+            # subnormal rho (< 2^-1024), and 0 * inf is nan in every cell with q = 0
+            src[i] += d[12] * (1.0 - exp_neg((q * q) / d[16]) * x[i] * d[17])  # vibration part
 
 
 @njit

@@ -18,7 +18,16 @@ from scipy.sparse import csc_matrix
 
 from . import diagnostics
 from . import model as mdl
-from .integrators import LinearInputs, OnStep, Solution, SolverError, WorkCounters, make_integrator
+from .integrators import (
+    LinearInputs,
+    OnStep,
+    Solution,
+    SolverError,
+    WorkCounters,
+    describe,
+    make_integrator,
+    step_budget,
+)
 from .registry import REGISTRY, ParameterError, resolve
 
 __all__ = [
@@ -167,10 +176,17 @@ class GougeLayer:
         first_step: float | None,
         t_eval: np.ndarray | None = None,
         on_step: OnStep | None = None,
+        max_steps: int | None = None,
+        record: bool = False,
     ) -> Solution:
         """Integrate from ``t0`` to ``t1`` (see :class:`stz_core.integrators.Integrator`),
-        adding the work to :attr:`counters`."""
-        sol = self.integrator.integrate(x0, t0, t1, inputs, first_step, t_eval, on_step)
+        adding the work to :attr:`counters`.  A :class:`SolverError` names the parameters
+        that differ from the registry's defaults."""
+        try:
+            sol = self.integrator.integrate(x0, t0, t1, inputs, first_step, t_eval, on_step, max_steps,
+                                            record)
+        except SolverError as exc:
+            raise type(exc)(f"{exc} ({describe(self.params)})") from None
         self.counters.add(sol.counters)
         return sol
 
@@ -178,7 +194,9 @@ class GougeLayer:
         """Advance by ``dt`` seconds with the inputs held over the step.
 
         Bad inputs raise :class:`ParameterError` and a failed solve raises
-        :class:`SolverError`; in both cases the state is unchanged.
+        :class:`SolverError` (also when the step takes more than the step budget of
+        the strain |strain_rate| dt, :func:`stz_core.integrators.step_budget`); in both
+        cases the state is unchanged.
         """
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
             raise ParameterError(f"step size dt = {dt!r} must be a positive finite number")
@@ -187,7 +205,8 @@ class GougeLayer:
         s = self._state
         # Constant inputs make the system autonomous: integrate on [0, dt] so
         # that steps far below the resolution of the absolute time still work.
-        sol = self.integrate(s.x, 0.0, float(dt), LinearInputs.constant(g, r), s.next_step)
+        sol = self.integrate(s.x, 0.0, float(dt), LinearInputs.constant(g, r), s.next_step,
+                             max_steps=step_budget(abs(g) * float(dt)))
         self._state = LayerState(s.time + float(dt), sol.x, sol.next_step, g, r)
         return self.outputs()
 

@@ -228,17 +228,20 @@ def check_output(target: Path, kind: str) -> Path:
 
 def check_run_size(params: Mapping[str, object]) -> None:
     """Refuse a run whose series and fields (samples x (2 n_cells + series)
-    float64 values) would exceed :data:`MAX_RESULT_BYTES`."""
-    from .run import SERIES
+    float64 values) and step record (at most its step budget, ``run.step_record_bytes``)
+    would exceed :data:`MAX_RESULT_BYTES`."""
+    from .run import SERIES, step_record_bytes
 
     strain_end, interval = float(params["strain_end"]), float(params["output_interval"])  # type: ignore[arg-type]
     n_cells = int(params["n_cells"])  # type: ignore[call-overload]
     samples = math.floor(strain_end / interval + 1e-9) + 2
-    size = samples * (2 * n_cells + len(SERIES)) * RUN_VALUE_BYTES
+    record = step_record_bytes(params)
+    size = samples * (2 * n_cells + len(SERIES)) * RUN_VALUE_BYTES + record
     if size > MAX_RESULT_BYTES:
         raise OutputError(
             f"the output would not fit the memory limit: strain_end / output_interval = {samples - 1:.4g} "
-            f"samples x (2 fields x {n_cells} cells + {len(SERIES)} series) x {RUN_VALUE_BYTES} bytes = "
+            f"samples x (2 fields x {n_cells} cells + {len(SERIES)} series) x {RUN_VALUE_BYTES} bytes "
+            f"+ {record / 2**20:.3g} MiB of step record = "
             f"{size / 2**30:.3g} GiB > MAX_RESULT_BYTES = {MAX_RESULT_BYTES / 2**30:g} GiB; "
             "raise output_interval or lower strain_end or n_cells"
         )

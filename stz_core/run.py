@@ -17,13 +17,19 @@ import numpy as np
 
 from . import model as mdl
 from .diagnostics import RunDiagnostics, band_width, localization_fraction, run_diagnostics
-from .integrators import LinearInputs
+from .integrators import STEP_RECORD_BYTES, LinearInputs, step_budget
 from .layer import GougeLayer, LayerState, WorkCounters
 from .loading import LoadingHistory, time_at_strain
 from .registry import resolve
 from .spec import ResolvedRun
 
 Progress = Callable[[float], None]
+
+#: Longest wall time between two calls of a run's ``progress`` while it integrates, s.
+PROGRESS_WALL = 0.1
+
+#: The record of the integrator's accepted steps every run returns (SI units).
+STEP_SERIES = ("time", "strain", "shear_stress")
 
 #: Series every run returns, one value per output step (SI units).
 SERIES = (
@@ -46,6 +52,10 @@ class RunResult:
     wall_time: float
     final_state: LayerState = field(repr=False)
     loading: LoadingHistory | None = field(default=None, repr=False)
+    #: The integrator's accepted steps (:data:`STEP_SERIES`: time (s), imposed strain and
+    #: shear stress (Pa) at the start and after every accepted step), independent of
+    #: ``output_interval``: where stress drops are measured without the output sampling.
+    steps: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.series[name]
@@ -58,7 +68,15 @@ def output_times(loading: LoadingHistory, strain_end: float, interval: float) ->
     strains = np.arange(n + 1) * interval
     if strains[-1] < strain_end * (1 - 1e-12):
         strains = np.append(strains, strain_end)
+    else:
+        strains[-1] = strain_end  # the run ends at strain_end itself, whatever the interval
     return np.array([time_at_strain(loading.strain_rate, e) for e in strains])
+
+
+def step_record_bytes(params: Mapping[str, object]) -> int:
+    """Upper bound of the memory of a run's step record: its step budget (the run ends
+    with :class:`~stz_core.integrators.StepBudgetError` beyond it) times 24 bytes."""
+    return STEP_RECORD_BYTES * (step_budget(float(params["strain_end"])) + 1)  # type: ignore[arg-type]
 
 
 def run(
@@ -72,8 +90,12 @@ def run(
     parameters and loading are used as they are (``loading`` must then be
     None).  Otherwise ``params`` are resolved against the registry once and
     ``loading`` defaults to the constant ``strain_rate`` and ``rho`` of the
-    parameters.  ``progress`` is called with the completed fraction; an
-    exception it raises stops the run.
+    parameters.  ``progress`` is called with the completed fraction (at least every
+    0.1 s of wall time while the compiled engine integrates); an exception it raises
+    stops the run.  A run that stops making progress (step size underflow, a state
+    that is not a number) or takes more than its step budget (:func:`step_budget` of
+    ``strain_end``) raises :class:`~stz_core.integrators.SolverError` with a one-line
+    message naming the parameters that differ from the defaults.
     """
     t_start = _time.perf_counter()
     if isinstance(params, ResolvedRun):
@@ -96,23 +118,31 @@ def run(
     samples[0] = x
     on_step = None
     if progress is not None:
-        last = [0.0]
+        last = [0.0, _time.monotonic()]
 
         def on_step(t: float) -> None:
+            # every 0.5 % of the run, and at least every PROGRESS_WALL seconds of wall time, so that
+            # a caller that cancels through ``progress`` acts promptly on a run that crawls
             frac = t / t_end
-            if frac - last[0] >= 0.005:
-                last[0] = frac
+            now = _time.monotonic()
+            if frac - last[0] >= 0.005 or now - last[1] >= PROGRESS_WALL:
+                last[0], last[1] = frac, now
                 progress(frac)
 
+    budget = step_budget(float(p["strain_end"]))
+    record = [np.array([[0.0], [x[layer.n + 2]], [x[layer.n]]])]
     for a, b in itertools.pairwise(cuts):
         if b <= a:
             continue
         sel = np.nonzero((t_out > a) & (t_out <= b))[0]
         inputs = LinearInputs.of_piece(a, b, loading.piece(a, b))
-        sol = layer.integrate(x, a, b, inputs, hint, t_out[sel], on_step)
+        sol = layer.integrate(x, a, b, inputs, hint, t_out[sel], on_step,
+                              max_steps=budget - layer.counters.nsteps, record=True)
         x, hint = sol.x, sol.next_step
         if sol.samples is not None and sel.size:
             samples[sel] = sol.samples
+        if sol.steps is not None:
+            record.append(sol.steps)
     if progress is not None:
         progress(1.0)
     # the schedules are piecewise linear: np.interp over all times is Schedule.__call__ at each
@@ -123,10 +153,12 @@ def run(
         series["strain"], series["shear_stress"], series["localization_fraction"], series["band_width"]
     )
     final = LayerState(t_end, x, hint, float(g_in[-1]), float(r_in[-1]))
+    rec = np.concatenate(record, axis=1)
+    steps = {"time": rec[0], "strain": rec[1], "shear_stress": rec[2] * float(p["pressure"])}
     return RunResult(
         params=p, y=layer.grid.y, series=series, chi=chi, plastic_strain_rate=gpl,
         diagnostics=diag, counters=layer.counters, wall_time=_time.perf_counter() - t_start,
-        final_state=final, loading=loading,
+        final_state=final, loading=loading, steps=steps,
     )
 
 
