@@ -318,4 +318,4 @@ def build_native_fmus(out_dir: Path | str = "dist") -> Any:
     (:func:`fmu.native.pack.build_native`; ``stz fmu build --native``)."""
     from .native.pack import build_native
 
-    return build_native(out_dir, fmi3=False)
+    return build_native(out_dir)

@@ -23,11 +23,9 @@ def native_lib(tmp_path_factory: pytest.TempPathFactory) -> NativeLib:
 def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> Any:
     """The native FMUs (``stz fmu build --native``'s build), once per session."""
     if "fmus" not in _CACHE:
-        from fmu.native.compile import SRC
         from fmu.native.pack import build_native
 
-        folder = tmp_path_factory.mktemp("native_fmus")
-        _CACHE["fmus"] = build_native(folder, fmi3=(SRC / "fmi3.c").exists())
+        _CACHE["fmus"] = build_native(tmp_path_factory.mktemp("native_fmus"))
     return _CACHE["fmus"]
 
 
