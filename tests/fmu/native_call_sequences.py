@@ -1,0 +1,130 @@
+"""The random FMI 2.0 call sequences of fmu_call_sequences.py against the native FMUs.
+
+    python tests/fmu/native_call_sequences.py FMU_DIR FIRST_SEED COUNT
+
+The sequences, the oracle and the runner are fmu_call_sequences.py's; only the
+statuses the oracle expects differ, because the native FMUs return FMI 2.0's
+statuses for refusals, where pythonfmu's binary can only return fmi2OK:
+
+* a refused call (wrong phase, unknown reference, wrong type, an output or a
+  fixed parameter written, a state not made by the instance) returns
+  fmi2Error (3), with the message logged and every variable unchanged;
+* a step refused because of the model (an input outside its range) returns
+  fmi2Discard (2); a step refused as a caller's mistake (wrong phase, a
+  communication point that is not the FMU's time, a step size that is not
+  positive) fmi2Error;
+* refused parameters at exitInitializationMode return fmi2Error and leave the
+  instance refused (pythonfmu: fmi2Fatal);
+* bytes that are not a state are refused already by fmi2DeSerializeFMUstate.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import fmu_call_sequences as seq  # noqa: E402
+from fmu_call_sequences import UNKNOWN_VRS, FMICallException, Sequence  # noqa: E402
+
+ERROR, DISCARD = 3, 2
+
+
+class NativeSequence(Sequence):
+    """A sequence with the native FMUs' statuses (see the module docstring)."""
+
+    def check(self, what: str, call: Any, refused: bool, status: int | None = None) -> bool:
+        if refused and status is None:
+            status = ERROR
+        return super().check(what, call, refused, status)
+
+    def op_step(self) -> None:
+        kind = self.rng.choice(["own", "own", "own", "jump", "zero", "negative", "nan"])
+        t = self.oracle.time + (1e-3 if kind == "jump" else 0.0)
+        h = {"zero": 0.0, "negative": -seq.STEP, "nan": math.nan}.get(kind, seq.STEP)
+        what = f"doStep({t!r}, {h!r})"
+        if self.oracle.phase == "step" and kind == "own":
+            if self.oracle.inputs_valid():
+                self.calls.append(what)
+                errors = self.errors()
+                try:
+                    self.fmu.doStep(t, h)
+                    self.oracle.time = t + h
+                except FMICallException as exc:  # a solver failure may discard a valid step
+                    if exc.status != DISCARD or not self.slave.messages("discard"):
+                        self.violations.append(f"{what}: status {exc.status} for a valid step")
+                if self.errors() > errors:
+                    self.violations.append(f"{what}: valid step logged an error")
+            else:  # refused by the model: discard, logged as a discard (not an error)
+                self.calls.append(what + " [bad input]")
+                before = self.readings()
+                try:
+                    self.fmu.doStep(t, h)
+                    self.violations.append(f"{what}: a bad input was accepted")
+                except FMICallException as exc:
+                    if exc.status != DISCARD or not self.slave.messages("discard"):
+                        self.violations.append(f"{what}: status {exc.status} for a bad input")
+                if self.readings() != before and not all(
+                        seq._same(a, b) for a, b in zip(before, self.readings(), strict=True)):
+                    self.violations.append(f"{what}: refused but a variable changed")
+        else:
+            self.check(what, lambda: self.fmu.doStep(t, h), True, status=ERROR)
+
+    def op_exit(self) -> None:
+        if self.oracle.phase == "initialization" and not self.oracle.parameters_valid():
+            self.calls.append("exitInitializationMode [invalid parameters]")
+            try:
+                self.fmu.exitInitializationMode()
+                self.violations.append("exitInitializationMode: invalid parameters accepted")
+            except FMICallException as exc:
+                if exc.status != ERROR:
+                    self.violations.append(f"exitInitializationMode: status {exc.status}, expected error (3)")
+            self.oracle.phase = "refused"
+            return
+        super().op_exit()
+
+    def op_unknown(self) -> None:
+        vr = self.rng.choice(UNKNOWN_VRS)
+        call = self.rng.choice(["getReal", "setReal", "getInteger", "setInteger", "getString", "setString"])
+        fn = getattr(self.fmu, call)
+        value = {"Real": [1.0], "Integer": [3], "String": ["x"]}[call[3:]]
+        if call.startswith("get"):
+            self.check(f"{call}(vr {vr})", lambda: fn([vr]), True)
+        else:
+            self.check(f"{call}(vr {vr})", lambda: fn([vr], value), True)
+        if call == "getReal":  # the value written for an unknown reference is NaN
+            out = (ctypes.c_double * 1)(0.0)
+            refs = (ctypes.c_uint * 1)(vr)
+            self.fmu.dll.fmi2GetReal(self.fmu.component, refs, 1, out)
+            if not math.isnan(out[0]):
+                self.violations.append(f"getReal(vr {vr}) read {out[0]!r}, expected NaN")
+
+    def op_bad_state(self) -> None:
+        blob = self.rng.choice([b"garbage", b"", b"[1, 2]", b"STZNFMU1" + b"\0" * 40, b"\xff\xfe" * 50])
+        self.check(f"deSerializeFMUstate({blob[:30]!r})", lambda: self.fmu.deSerializeFMUstate(blob), True)
+        self.check("setFMUstate(NULL)", lambda: self.fmu.setFMUstate(ctypes.c_void_p(None)), True)
+
+    def run(self, n_calls: int) -> None:
+        for name, value in self.spec["start"].items():
+            if self.rng.random() < 0.8:
+                self.slave.set({name: value})
+                self.oracle.values[name] = value
+        names = [n for n, _ in self.OPS]
+        weights = [w for _, w in self.OPS]
+        for _ in range(n_calls):
+            getattr(self, self.rng.choices(names, weights)[0])()
+        for handle, _, _ in self.states:
+            self.fmu.freeFMUstate(handle)
+        if self.rng.random() < 0.9:  # sometimes the host exits with the instance alive
+            if self.oracle.phase == "step":
+                self.fmu.terminate()
+            self.fmu.freeInstance()
+
+
+if __name__ == "__main__":
+    seq.Sequence = NativeSequence  # the runner's child() builds its sequences from this name
+    seq.main()
