@@ -28,8 +28,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import fmu_call_sequences as seq  # noqa: E402
-from fmu_call_sequences import UNKNOWN_VRS, FMICallException, Sequence  # noqa: E402
+import fmu_call_sequences as seq
+from fmu_call_sequences import UNKNOWN_VRS, FMICallException, Sequence
 
 ERROR, DISCARD = 3, 2
 
