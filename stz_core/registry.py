@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,13 +94,15 @@ class Parameter:
         """Convert command-line or form text to a validated value."""
         if self.kind == "choice":
             return self.validate(text.strip())
-        try:
-            x = float(text)
-        except ValueError:
-            raise ParameterError(
-                f"parameter '{self.name}': {text!r} is not a number"
-            ) from None
-        return self.validate(x)
+        if not _NUMBER.fullmatch(text):  # float() would also take '٣٠', '30_0' and '１２'
+            raise ParameterError(f"parameter '{self.name}': {text!r} is not a number")
+        return self.validate(float(text))
+
+
+#: Number text accepted by :meth:`Parameter.parse`: ASCII digits, an optional sign, point and
+#: exponent (also inf and nan, which ``validate`` then refuses by name), surrounded by blanks.
+_NUMBER = re.compile(r"\s*[+-]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf(?:inity)?|nan)\s*",
+                     re.IGNORECASE | re.ASCII)
 
 
 def _p(*args: object, **kwargs: object) -> Parameter:
