@@ -63,16 +63,14 @@ def cmd_cosim(args: argparse.Namespace) -> int:
     from stz_core.cli import CLIError
     from stz_core.registry import parse_assignments
 
-    from .cosim import CosimError, cosimulate, write_csv, write_figure
+    from .cosim import CosimError, check_size, cosimulate, write_csv, write_figure
     from .loader_params import parse_loader_assignments
 
     gouge = dict(parse_assignments(args.sets))
     if args.preset is not None:
         gouge["preset"] = args.preset
     loader = parse_loader_assignments(args.loader)
-    for name, value in (("--stop-time", args.stop_time), ("--step", args.step)):
-        if value is not None and not value > 0.0:
-            raise CLIError(f"{name} must be a positive number of seconds, got {value!r}")
+    check_size(args.stop_time, args.step, ("--stop-time", "--step"))  # before the FMUs are built or loaded
     results.check_output(args.out, results.COSIM)
     with tempfile.TemporaryDirectory(prefix="stz_cosim_") as tmp:
         fmu_dir = args.fmu_dir

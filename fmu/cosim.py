@@ -22,9 +22,12 @@ resolve its period 2 pi sqrt(M / (k + G/h)): :func:`check_step` requires
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
-from collections.abc import Callable, Mapping
+import signal
+import threading
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -108,6 +111,74 @@ def without_machine_spring(preset: str) -> dict[str, Any]:
     return {**own, "preset": registry.DEFAULT_PRESET}
 
 
+#: Bytes of one communication point in memory (float64 columns).
+ROW_BYTES = 8 * len(COLUMNS)
+
+
+def check_size(stop_time: float | None, step_size: float | None,
+               names: tuple[str, str] = ("stop time", "communication step")) -> tuple[float, float, int]:
+    """Refuse, before any work, a co-simulation whose times are not positive
+    finite numbers or whose series would not fit ``MAX_RESULT_BYTES`` (the
+    memory limit of one result, stz_core.results).  None means the FMU's
+    default experiment; ``names`` name the two in messages (the CLI's flags).  Returns the stop time, the step and the number of
+    communication steps."""
+    from stz_core.results import MAX_RESULT_BYTES
+
+    from .clock import default_experiment
+
+    de = default_experiment()
+    t_end = float(de.stop_time if stop_time is None else stop_time)
+    dt = float(de.step_size if step_size is None else step_size)
+    for name, value in zip(names, (t_end, dt), strict=True):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ParameterError(f"{name} must be a positive finite number of seconds, got {value!r}")
+    ratio = t_end / dt
+    size = (ratio + 1.0) * ROW_BYTES if math.isfinite(ratio) else math.inf
+    if size > MAX_RESULT_BYTES:
+        raise ParameterError(
+            f"the output would not fit the memory limit: {names[0]} / {names[1]} = {t_end:g} s / {dt:g} s = "
+            f"{ratio:.4g} communication steps x {len(COLUMNS)} series x 8 bytes = "
+            f"{size / 2**30:.3g} GiB > MAX_RESULT_BYTES = {MAX_RESULT_BYTES / 2**30:g} GiB; "
+            "raise the step or lower the stop time"
+        )
+    return t_end, dt, math.ceil(ratio * (1.0 - 1e-12))
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[list[int]]:
+    """Within the block SIGINT and SIGTERM only note themselves (in the list
+    yielded), so that no exception is raised inside an FMU call, where the
+    slave's Python code would turn it into an FMI error (or swallow it); the
+    master loop checks the list between calls and :func:`_raise_pending`
+    raises the interrupt outside.  Only in the main thread."""
+    pending: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pending
+        return
+
+    def note(signum: int, frame: object) -> None:
+        pending.append(signum)
+
+    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield pending
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _raise_pending(pending: list[int]) -> None:
+    """Raise the interrupt of the first signal noted: KeyboardInterrupt for
+    SIGINT, ``Terminated`` (exit status 143) for SIGTERM."""
+    if not pending:
+        return
+    if pending[0] == signal.SIGINT:
+        raise KeyboardInterrupt
+    from stz_core.results import Terminated
+
+    raise Terminated()
+
+
 class CosimError(RuntimeError):
     """An FMU refused a call; the message includes what it logged."""
 
@@ -157,7 +228,10 @@ def cosimulate(
     ``gouge_values`` are StzGouge start values (registry names, ``preset``);
     ``loader_values`` are SpringBlockLoader values.  Both default to the FMUs'
     defaults; ``stop_time`` and ``step_size`` default to the gouge's
-    DefaultExperiment.
+    DefaultExperiment.  A size beyond the memory limit is refused before any
+    FMU is loaded (:func:`check_size`).  SIGINT and SIGTERM during the run
+    stop it between two FMU calls, free both FMUs and raise KeyboardInterrupt
+    or ``Terminated`` here, never inside an FMU.
     """
     from ._core import registry
 
@@ -165,6 +239,21 @@ def cosimulate(
     preset = gv.pop("preset", None)
     resolved = registry.resolve(preset=preset, overrides=gv)
     lv = loader_start_values(resolved, loader_values or {})
+    t_end, dt, n = check_size(stop_time, step_size)
+    check_step(dt, resolved, lv)
+    with _signals_deferred() as pending:
+        rows = _cosimulate(gouge_fmu, loader_fmu, gv, preset, lv, t_end, dt, n, pending)
+    _raise_pending(pending)
+    assert rows is not None
+    series = {name: rows[:, i].copy() for i, (name, _) in enumerate(COLUMNS)}
+    return CosimResult(series, {**resolved}, lv)
+
+
+def _cosimulate(gouge_fmu: Path | str, loader_fmu: Path | str, gv: Mapping[str, Any], preset: str | None,
+                lv: Mapping[str, float], t_end: float, dt: float, n: int,
+                pending: list[int]) -> np.ndarray | None:
+    """The master loop of :func:`cosimulate`; returns None as soon as a signal
+    is ``pending`` (checked between FMU calls), after freeing both FMUs."""
     try:
         gouge = host.load(gouge_fmu, "gouge", initialize=False)
     except host.InstantiationError as exc:
@@ -178,19 +267,14 @@ def cosimulate(
         gouge.close()
         raise
     try:
-        de = gouge.model_description.defaultExperiment
-        t_end = float(stop_time if stop_time is not None else de.stopTime)
-        dt = float(step_size if step_size is not None else de.stepSize)
-        if not (dt > 0.0 and t_end > 0.0):
-            raise ParameterError(f"stop time {t_end!r} s and step size {dt!r} s must be positive")
-        check_step(dt, resolved, lv)
+        if pending:
+            return None
         start = {**gv, **({"preset": preset} if preset is not None else {})}
         _call(gouge, "setting start values", lambda: gouge.set(start))
         _call(loader, "setting start values", lambda: loader.set(lv))
         for s in (gouge, loader):
             _call(s, "initialization", s.fmu.enterInitializationMode)
             _call(s, "initialization", s.fmu.exitInitializationMode)
-        n = int(np.ceil(t_end / dt * (1.0 - 1e-12)))
         rows = np.empty((n + 1, len(COLUMNS)))
         vr_stress = gouge.vr("shear_stress")
         vr_rate_in = gouge.vr("strain_rate")
@@ -210,6 +294,8 @@ def cosimulate(
         record(0, 0.0)
         t = 0.0
         for k in range(n):
+            if pending:
+                return None
             t_next = min((k + 1) * dt, t_end)
             h = t_next - t
             loader.fmu.setReal([vr_stress_in], gouge.fmu.getReal([vr_stress]))
@@ -218,11 +304,10 @@ def cosimulate(
             _call(gouge, f"doStep at t = {t:.9g} s", lambda t=t, h=h: gouge.fmu.doStep(t, h))
             t = t_next
             record(k + 1, t)
+        return None if pending else rows
     finally:
         gouge.close()
         loader.close()
-    series = {name: rows[:, i].copy() for i, (name, _) in enumerate(COLUMNS)}
-    return CosimResult(series, {**resolved}, lv)
 
 
 def write_csv(result: CosimResult, path: Path) -> None:
@@ -260,5 +345,5 @@ def write_figure(result: CosimResult, path: Path) -> None:
     fig.savefig(path, dpi=120, metadata={"Software": None})
 
 
-__all__ = ["COLUMNS", "LOADER_REGISTRY", "CosimError", "CosimResult", "cosimulate", "write_csv",
-           "write_figure"]
+__all__ = ["COLUMNS", "LOADER_REGISTRY", "CosimError", "CosimResult", "check_size", "cosimulate",
+           "write_csv", "write_figure"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -52,13 +53,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush of what
+    could not be written raises nothing (the Python documentation's recipe)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # pragma: no cover - stdout without a file descriptor
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``stz`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         with terminate_cleanly():
-            return int(args.func(args) or 0)
+            status = int(args.func(args) or 0)
+            sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+            return status
+    except BrokenPipeError:
+        # the reader went away (`stz params | head -1`): nothing more to say, and no one to say it to
+        _silence_stdout()
+        return 1
     except (CLIError, ParameterError, OutputError) as exc:
         print(f"stz: error: {exc}", file=sys.stderr)
         return 2
@@ -71,4 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # ``python -m stz_core.cli`` runs this file as ``__main__``: call the imported module's main,
+    # so that the plug-ins' ``stz_core.cli.CLIError`` is the class caught there
+    from . import cli as _cli
+
+    sys.exit(_cli.main())

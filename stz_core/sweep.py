@@ -4,8 +4,10 @@ index CSV."""
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
+import signal
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -121,18 +123,31 @@ Store = Callable[[int, RunResult], None]
 Done = Callable[[int, int], None] | None
 
 
+def _ignore_interrupts() -> None:
+    """Pool worker initializer: Ctrl-C (SIGINT to the terminal's whole process
+    group) is the caller's to handle; a worker would only print a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_local(args: list, workers: int | None, store: Store, on_done: Done) -> None:
     n = workers or os.cpu_count() or 1
-    with ProcessPoolExecutor(max_workers=max(1, min(n, len(args)))) as pool:
+    pool = ProcessPoolExecutor(max_workers=max(1, min(n, len(args))), initializer=_ignore_interrupts)
+    try:
         futures = {pool.submit(compute_point, *a): i for i, a in enumerate(args)}
-        try:
-            for k, fut in enumerate(as_completed(futures), 1):
-                store(futures[fut], fut.result())
-                if on_done:
-                    on_done(k, len(args))
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)  # an error or a signal: start no more points
-            raise
+        for k, fut in enumerate(as_completed(futures), 1):
+            store(futures[fut], fut.result())
+            if on_done:
+                on_done(k, len(args))
+    except BaseException:
+        # an error or a signal: start no more points, and end the running ones now rather
+        # than wait for them at exit
+        workers_running = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in workers_running:
+            with contextlib.suppress(OSError):
+                process.terminate()
+        raise
+    pool.shutdown(wait=True)
 
 
 def _run_dask(address: str, args: list, store: Store, on_done: Done) -> None:

@@ -1,0 +1,62 @@
+"""The CLI when its reader goes away or the user interrupts it (issue 16):
+`stz scenarios | true` and `stz params | head -1` end without a BrokenPipe
+traceback; Ctrl-C during a sweep prints one line, no worker tracebacks."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+
+
+@pytest.mark.parametrize("args", [["scenarios"], ["params"], ["params", "--markdown"]])
+def test_a_reader_that_closes_the_pipe_gets_no_traceback(tmp_path, args):
+    """The pipe's reader is gone before the command writes (as `| true`)."""
+    proc = subprocess.Popen([sys.executable, "-m", "stz_core.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path, env=ENV)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert err == "", err
+    assert proc.returncode == 1
+
+
+def test_head_of_params_gets_no_traceback(tmp_path):
+    """`stz params | head -1` through a real shell pipe."""
+    proc = subprocess.run(f"'{sys.executable}' -m stz_core.cli params | head -1", shell=True,
+                          capture_output=True, text=True, cwd=tmp_path, env=ENV, timeout=60)
+    assert proc.stderr == "", proc.stderr
+    assert len(proc.stdout.splitlines()) == 1
+
+
+def test_ctrl_c_during_a_sweep_prints_one_line_and_no_worker_traceback(tmp_path):
+    """SIGINT to the whole process group, as Ctrl-C in a terminal sends it."""
+    out = tmp_path / "OUT"
+    grid = ["--grid", "B=0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "stz_core.cli", "sweep", "r100-frictional-unvibrated", *grid,
+         "--workers", "2", "--set", "n_cells=30", "--set", "strain_end=0.5", "--out", str(out)],
+        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=tmp_path, env=ENV,
+        start_new_session=True,
+    )
+    try:
+        line = proc.stderr.readline()
+        assert "points done" in line, line
+        os.killpg(proc.pid, signal.SIGINT)
+        rest = proc.communicate(timeout=60)[1]
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    lines = [ln for ln in rest.splitlines() if "points done" not in ln]
+    assert lines == ["stz: interrupted"], rest
+    assert proc.returncode == 130
+    assert list(tmp_path.iterdir()) == []
