@@ -157,6 +157,8 @@ def margin(value: float, threshold: float, below: bool = True) -> str:
 def relative_spread(values: Sequence[float]) -> float:
     """(max - min) / mean of positive values: 0 when they coincide."""
     v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        raise ValueError("relative_spread: no values")
     m = float(np.mean(v))
     if m <= 0.0:
         raise ValueError("relative_spread: values must have a positive mean")
