@@ -35,7 +35,7 @@ from numba.core import caching
 from numba.core.runtime import rtsys
 
 #: The modules whose functions are compiled, relative to this package.
-COMPILED_MODULES = ("kernels.py", "bdf.py", "libm.py", "numba_cache.py")
+COMPILED_MODULES = ("kernels.py", "bdf.py", "detmath.py", "numba_cache.py")
 
 _HERE = Path(__file__).resolve().parent
 
