@@ -31,7 +31,7 @@ def captured(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
     real = plotting.save
 
     def capture(fig, path):
-        saved[Path(path).name] = fig
+        saved[Path(path).name] = saved[f"{Path(path).parent.name}/{Path(path).name}"] = fig
         real(fig, path)
 
     monkeypatch.setattr(plotting, "save", capture)
@@ -64,19 +64,17 @@ def test_default_preset_and_rigid_machine_are_named(tmp_path: Path) -> None:
     assert "vibration" not in text
 
 
-def test_sweep_points_show_their_swept_values(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from stz_core import io
-
-    monkeypatch.setattr(io.write_run, "__kwdefaults__", {**io.write_run.__kwdefaults__,
-                                                          "figure_formats": ("svg",)})
+def test_sweep_points_show_their_swept_values(tmp_path: Path, captured) -> None:
     from stz_core.sweep import sweep
 
-    out = sweep("r100-frictional-unvibrated", {"strain_rate": [10.0, 100.0]}, tmp_path / "sw",
-                overrides=TINY, workers=1)
-    first = _svg_text(out / "point-0000" / "stress-strain.svg")
-    second = _svg_text(out / "point-0001" / "stress-strain.svg")
-    assert "imposed rate 10/s" in first and "strain_rate = 10" in first
-    assert "imposed rate 100/s" in second and "strain_rate" not in second.split("set:")[-1]
+    sweep("r100-frictional-unvibrated", {"strain_rate": [10.0, 100.0]}, tmp_path / "sw",
+          overrides=TINY, workers=1)
+    for point, rate in (("point-0000", 10), ("point-0001", 100)):
+        # written in a partial folder named after the point, then renamed into place
+        (fig,) = [f for k, f in captured.items() if point in k and k.endswith("/stress-strain.png")]
+        text = " ".join(t.get_text() for t in fig.texts)
+        assert f"imposed rate {rate}/s" in text, point
+        assert ("strain_rate = 10" in text) == (rate == 10), point  # set over the scenario's 100/s
 
 
 def test_localization_figure_has_its_definition_and_the_uniform_flow_line(tmp_path, captured) -> None:
