@@ -27,13 +27,13 @@ STYLE = {
 }
 #: One look per case of the paper (friction and vibration on or off), for lines
 #: and markers alike: colour, marker, marker size and fill.  The markers differ
-#: in shape and size and the larger ones are open, so that where two cases
+#: in shape and size and all but the smallest are open, so that where cases
 #: coincide (e.g. frictionless and frictional without vibration at low rates in
-#: Fig. 2) both stay visible.
+#: Fig. 2) each stays visible (a cross is kept for rates without a steady state).
 CASE_STYLE: dict[str, dict[str, object]] = {
     "frictionless-unvibrated": {"color": "#1f77b4", "marker": "o", "ms": 6.5, "fill": "none"},
     "frictionless-vibrated": {"color": "#2ca02c", "marker": "s", "ms": 5.0, "fill": "none"},
-    "frictional-unvibrated": {"color": "#d62728", "marker": "x", "ms": 4.0, "fill": "full"},
+    "frictional-unvibrated": {"color": "#d62728", "marker": "^", "ms": 4.5, "fill": "none"},
     "frictional-vibrated": {"color": "#ff7f0e", "marker": ".", "ms": 3.5, "fill": "full"},
 }
 #: The colours alone (kept for callers that draw lines only).
@@ -247,11 +247,11 @@ def steady_figure(
             ax.semilogx(g, [0.03 + 0.04 * i] * len(g), "x", ms=4, color=colour,
                         transform=ax.get_xaxis_transform())
     if missing:
-        ax_chi.plot([], [], "x", ms=4, color="k", label="no steady state (one row per case)")
+        ax_mu.plot([], [], "x", ms=4, color="k", label="no steady state (one row per case)")
     ax_chi.set_ylabel("steady compactivity chi_ss")
     ax_mu.set_ylabel("steady stress ratio mu_ss")
     ax_mu.set_xlabel("strain rate (1/s)")
-    ax_chi.legend(fontsize=7)
+    ax_mu.legend(fontsize=7, loc="upper left")  # where mu_ss leaves room: below its rise at high rates
     if title:
         ax_chi.set_title(title)
     save(fig, path)

@@ -104,8 +104,8 @@ def test_steady_figure_cases_have_distinct_markers_and_none_hides_another(tmp_pa
         assert len({(ln.get_marker(), ln.get_markersize()) for ln in lines}) == 4
         sizes = [ln.get_markersize() for ln in lines]
         assert sizes == sorted(sizes, reverse=True)  # the smaller drawn over the larger
-        for ln in lines[:-1]:  # the larger ones are open or thin (x), so the ones on top do not cover them
-            assert ln.get_markerfacecolor() == "none" or ln.get_marker() == "x"
+        for ln in lines[:-1]:  # the larger ones are open, so the ones on top do not cover them
+            assert ln.get_markerfacecolor() == "none"
 
 
 def test_svg_files_are_identical_across_processes_and_carry_no_date(tmp_path: Path) -> None:

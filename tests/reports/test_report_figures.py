@@ -167,7 +167,7 @@ def test_steady_cases_that_coincide_all_stay_visible(evidence, drawn) -> None:
         sizes = [ln.get_markersize() for ln in lines]
         assert sizes == sorted(sizes, reverse=True)
         for ln in lines[:-1]:
-            assert ln.get_markerfacecolor() == "none" or ln.get_marker() in ("x", "+", "."), ln.get_label()
+            assert ln.get_markerfacecolor() == "none", ln.get_label()
 
 
 def test_csv_values_are_rounded_to_the_stated_digits(evidence, drawn, tmp_path) -> None:
