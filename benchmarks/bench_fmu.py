@@ -34,9 +34,9 @@ from pathlib import Path
 
 from fmpy import extract
 
-from fmu import host
 from fmu.build import build
-from fmu.gouge_slave import OUTPUTS, fmu_parameters
+from fmu.hosts import host
+from fmu.pythonfmu.gouge_slave import OUTPUTS, fmu_parameters
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS
 from stz_core.scenarios import get

@@ -7,7 +7,7 @@ normally (``sys.exit``, so the interpreter and then the C runtime run all their
 exit handlers).  A run counts as a crash if its exit status is not 0 (a signal
 such as SIGABRT from glibc's heap checks, or SIGSEGV, included).
 
-``--unguarded`` disables the FMUs' exit guard (``fmu.shell.guard_process_exit``)
+``--unguarded`` disables the FMUs' exit guard (``fmu.pythonfmu.shell.guard_process_exit``)
 in the child, to compare with the unprotected pythonfmu binary.  ``--valgrind``
 runs one child under valgrind's memcheck instead and counts the invalid memory
 accesses reported inside the FMU binaries (the exit-time use-after-free shows
@@ -37,13 +37,13 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = textwrap.dedent("""
     import math, sys, faulthandler
     faulthandler.enable()
-    from fmu import host
+    from fmu.hosts import host
     gouge_path, loader_path, unguarded = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
     g = host.load(gouge_path, "gouge", {"n_cells": 20})
     b = host.load(loader_path, "loader", {"stiffness": 1e9, "block_mass": 1e3})
     if unguarded:
         for name, module in list(sys.modules.items()):
-            if name.endswith(".fmu.shell"):
+            if name.endswith(".fmu.pythonfmu.shell"):
                 module._RELEASERS.clear()
     times = {"gouge": 0.0, "loader": 0.0}
     inputs = [(100.0, 5e-4), (math.nan, 0.0), (-1.0, 0.0), (200.0, -0.1), (math.inf, 0.0),

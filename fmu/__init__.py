@@ -1,16 +1,16 @@
 """The gouge layer as FMI 2.0 and FMI 3.0 co-simulation FMUs, and a spring-block loader.
 
-``fmu.build`` packages :mod:`fmu.gouge_slave` (``StzGouge.fmu``) and
-:mod:`fmu.loader_slave` (``SpringBlockLoader.fmu``) with pythonfmu, and
-:mod:`fmu.gouge_slave3` (``StzGouge3.fmu``, FMI 3.0) with pythonfmu3, each
-together with a private copy of the core; ``fmu.cosim`` couples the first two
-through fmpy; ``fmu.ssp`` writes the SSP system of the pair.  All slaves share
-their FMI side (variables, state machine, refusals, clock, state format),
-:mod:`fmu.shell_base` (bound to pythonfmu by :mod:`fmu.shell` and to
-pythonfmu3 by :mod:`fmu.shell3`), and keep only their models; both gouge
-units share :mod:`fmu.gouge_model`.  The FMU adds no physics: every step is one
-:meth:`stz_core.layer.GougeLayer.advance`.
+The package is laid out by what binds the model to FMI:
 
-This module imports nothing heavy, so that the vendored copy inside an FMU
-stays cheap to load.
+- :mod:`fmu.shared`: what every FMU shares (the core link, the clock, the
+  loader's parameters, the model-description, documentation and SSP writers);
+- :mod:`fmu.pythonfmu`: the pythonfmu/pythonfmu3 shells, which run the core's
+  :class:`stz_core.layer.GougeLayer` inside a Python host
+  (``StzGouge.fmu``, ``StzGouge3.fmu``, ``SpringBlockLoader.fmu``);
+- :mod:`fmu.native`: the layer and the loader in C99 with the FMI entry points
+  once per version (no Python inside; ``stz fmu build --native``);
+- :mod:`fmu.hosts`: Python-side masters (fmpy loading, ``stz cosim``);
+- :mod:`fmu.build` and :mod:`fmu.cli`: ``stz fmu build`` for both bindings.
+
+The FMUs add no physics: every step is the core's.
 """

@@ -30,7 +30,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--preset", default=None, help="gouge parameter preset")
     c.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="a gouge parameter (repeatable; 'stz params' lists them)")
-    from .loader_params import LOADER_REGISTRY
+    from .shared.loader_params import LOADER_REGISTRY
 
     loader_names = ", ".join(
         f"{p.name} ({p.unit})" for p in LOADER_REGISTRY.values() if p.name != "thickness"
@@ -80,8 +80,8 @@ def cmd_cosim(args: argparse.Namespace) -> int:
     from stz_core.cli import CLIError
     from stz_core.registry import parse_assignments
 
-    from .cosim import CosimError, check_size, cosimulate, write_csv, write_figure
-    from .loader_params import parse_loader_assignments
+    from .hosts.cosim import CosimError, check_size, cosimulate, write_csv, write_figure
+    from .shared.loader_params import parse_loader_assignments
 
     gouge = dict(parse_assignments(args.sets))
     if args.preset is not None:

@@ -3,8 +3,8 @@
 for this platform, each carrying its C sources.
 
 The model description is written by the same code as the pythonfmu FMUs'
-(the slave classes' ``to_xml`` and :func:`fmu.model_description.annotate` /
-:func:`fmu.fmi3_description.annotate3`, from the registry), so the variables,
+(the slave classes' ``to_xml`` and :func:`fmu.shared.model_description.annotate` /
+:func:`fmu.shared.fmi3_description.annotate3`, from the registry), so the variables,
 value references, units, start values and ranges are the same; the C table of
 the variables (``model_config.c``) is generated from that same description.
 """
@@ -22,15 +22,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import documentation, documentation3
 from ..build import gouge3_variable_info, gouge_variable_info, loader_variable_info
-from ..fmi3_description import annotate3
-from ..gouge_slave import OUTPUTS as GOUGE_OUTPUTS
-from ..gouge_slave import StzGouge
-from ..gouge_slave3 import ARRAY_OUTPUTS, StzGouge3
-from ..loader_slave import OUTPUTS as LOADER_OUTPUTS
-from ..loader_slave import SpringBlockLoader
-from ..model_description import annotate
+from ..pythonfmu.gouge_slave import OUTPUTS as GOUGE_OUTPUTS
+from ..pythonfmu.gouge_slave import StzGouge
+from ..pythonfmu.gouge_slave3 import ARRAY_OUTPUTS, StzGouge3
+from ..pythonfmu.loader_slave import OUTPUTS as LOADER_OUTPUTS
+from ..pythonfmu.loader_slave import SpringBlockLoader
+from ..shared import documentation, documentation3
+from ..shared.fmi3_description import annotate3
+from ..shared.model_description import annotate
 from .codegen import c_string, registry_sources
 from .compile import CFLAGS, SRC, CompileError, find_compiler
 
@@ -87,7 +87,7 @@ def _vars_table(instance: Any, spec: NativeFmu) -> list[str]:
     """C rows of the variable table, from the slave's registered variables."""
     from stz_core.registry import REGISTRY
 
-    from ..loader_params import LOADER_REGISTRY
+    from ..shared.loader_params import LOADER_REGISTRY
 
     params = list(REGISTRY) if spec.slave is not SpringBlockLoader else list(LOADER_REGISTRY)
     inputs = list(instance._inputs)

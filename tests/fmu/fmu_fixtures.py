@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from fmu.build import BuildResult, build
-from fmu.gouge_slave import INPUTS, OUTPUTS, fmu_parameters
+from fmu.pythonfmu.gouge_slave import INPUTS, OUTPUTS, fmu_parameters
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS
 

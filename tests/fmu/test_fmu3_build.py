@@ -13,8 +13,8 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from fmu3_fixtures import fmu3_fixture  # noqa: F401  (the session's FMI 3.0 unit)
 
-from fmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
-from fmu.model_description import BASE_UNITS
+from fmu.pythonfmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
+from fmu.shared.model_description import BASE_UNITS
 from stz_core.registry import DEFAULTS, REGISTRY
 
 #: FMI 3.0 type of each registry kind.
@@ -135,9 +135,9 @@ def test_vendored_code_needs_neither_pythonfmu_07_nor_the_host_packages(fmu3):
         names = zf.namelist()
         code = [n for n in names if re.match(r"resources/stzgouge3_[0-9a-f]{12}(_code/.*)?\.py$", n)
                 or re.match(r"resources/stzgouge3_[0-9a-f]{12}_code/.*\.py$", n)]
-        assert any(n.endswith("/fmu/gouge_slave3.py") for n in code)
+        assert any(n.endswith("/fmu/pythonfmu/gouge_slave3.py") for n in code)
         assert any(n.endswith("/stz_core/layer.py") for n in code)
-        assert not any(n.endswith("/fmu/shell.py") or n.endswith("/fmu/gouge_slave.py") for n in code)
+        assert not any(n.endswith(("/fmu/pythonfmu/shell.py", "/fmu/pythonfmu/gouge_slave.py")) for n in code)
         assert any(n.startswith("resources/pythonfmu3/") for n in names)
         for n in code:
             text = zf.read(n).decode()

@@ -17,11 +17,11 @@ import pytest
 from fmpy.validation import validate_fmu
 from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
 
-from fmu import host
 from fmu.build import BuildError, build, core_directory, stage_package
-from fmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
-from fmu.loader_params import LOADER_REGISTRY
-from fmu.model_description import BASE_UNITS
+from fmu.hosts import host
+from fmu.pythonfmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
+from fmu.shared.loader_params import LOADER_REGISTRY
+from fmu.shared.model_description import BASE_UNITS
 from stz_core.registry import DEFAULTS, REGISTRY, resolve
 
 
@@ -181,14 +181,14 @@ def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_pat
             assert "decoy" in str(exc), exc
         else:
             raise SystemExit("the decoy stz_core did not shadow the real one")
-        from fmu import host
+        from fmu.hosts import host
         s = host.load({str(fmus.gouge)!r}, "isolated", {{"n_cells": 30}})
         for k in range(5):
             s.fmu.doStep(k * 1e-4, 1e-4)
         print(json.dumps(s.get_reals({list(OUTPUT_NAMES)!r})))
         s.close()
     """)
-    # fmu.host imports no stz_core; the decoy shadows the real one in the child
+    # fmu.hosts.host imports no stz_core; the decoy shadows the real one in the child
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     got = json.loads(done.stdout.strip().splitlines()[-1])
@@ -203,7 +203,7 @@ def test_a_second_instance_with_the_other_engine_after_the_first_was_freed(fmus,
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(Path(host.__file__).parents[1])!r})
-        from fmu import host
+        from fmu.hosts import host
         for engine in ("compiled", "scipy", "compiled"):
             s = host.load({str(fmus.gouge)!r}, engine, {{"n_cells": 12, "engine": engine}})
             s.fmu.doStep(0.0, 1e-4)

@@ -12,10 +12,10 @@ from fmpy.ssp.simulation import simulate_ssp
 from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
 from scipy.integrate import solve_ivp
 
-from fmu import host
-from fmu.cosim import cosimulate
-from fmu.loader_params import MAX_LOAD_SPEED
-from fmu.spring_block import BlockState, step
+from fmu.hosts import host
+from fmu.hosts.cosim import cosimulate
+from fmu.pythonfmu.spring_block import BlockState, step
+from fmu.shared.loader_params import MAX_LOAD_SPEED
 from stz_core.cli import main
 from stz_core.registry import resolve
 

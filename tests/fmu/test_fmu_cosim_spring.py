@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from fmu.cosim import cosimulate, light_block, without_machine_spring
+from fmu.hosts.cosim import cosimulate, light_block, without_machine_spring
 from stz_core.diagnostics import run_diagnostics
 from stz_core.registry import resolve
 from stz_core.run import run
@@ -56,7 +56,7 @@ def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
 
-    from fmu.ssp import STICK_SLIP_GOUGE, STICK_SLIP_RATE, STICK_SLIP_SSV, STICK_SLIP_STEP
+    from fmu.shared.ssp import STICK_SLIP_GOUGE, STICK_SLIP_RATE, STICK_SLIP_SSV, STICK_SLIP_STEP
 
     stop = 0.009  # load-point strain 0.9
     res = simulate_ssp(str(fmus.ssp), stop_time=stop, step_size=STICK_SLIP_STEP,

@@ -1,4 +1,4 @@
-"""The FMUs' exit guard (fmu.shell_base.guard_process_exit) with any number of
+"""The FMUs' exit guard (fmu.pythonfmu.shell_base.guard_process_exit) with any number of
 loaded and unloaded copies of a binary: a host that extracts an FMU twice and
 frees each copy (freeInstance, then freeLibrary) exits normally, 200 times in a
 row for each FMU (issue 16: 5 of 5 exits crashed with SIGSEGV in the guard,

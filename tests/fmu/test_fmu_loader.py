@@ -13,10 +13,10 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from scipy.integrate import solve_ivp
 
-from fmu import host
 from fmu.build import build, core_directory
-from fmu.loader_params import LOADER_REGISTRY
-from fmu.spring_block import BlockState, step
+from fmu.hosts import host
+from fmu.pythonfmu.spring_block import BlockState, step
+from fmu.shared.loader_params import LOADER_REGISTRY
 from stz_core.registry import REGISTRY
 
 MASS, STIFFNESS = 2.0, 800.0  # w0 = 20 rad/s

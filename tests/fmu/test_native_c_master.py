@@ -18,7 +18,7 @@ import pytest
 from fmpy import read_model_description
 from native_fixtures import native_fmus
 
-from fmu.cosim import loader_start_values
+from fmu.hosts.cosim import loader_start_values
 from stz_core.cli import main
 from stz_core.diagnostics import stress_drops
 from stz_core.registry import resolve

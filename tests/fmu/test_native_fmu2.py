@@ -15,7 +15,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from native_fixtures import native_fmus
 
-from fmu import host
+from fmu.hosts import host
 from stz_core.diagnostics import stress_drops
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS, PRESETS, resolve

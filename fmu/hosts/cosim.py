@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
+from ..shared.loader_params import LOADER_REGISTRY, ParameterError, resolve_loader
 from . import host
-from .loader_params import LOADER_REGISTRY, ParameterError, resolve_loader
 
 #: Columns of cosim.csv: name, unit.
 COLUMNS: tuple[tuple[str, str], ...] = (
@@ -105,7 +105,7 @@ def without_machine_spring(preset: str) -> dict[str, Any]:
     spring takes its place): the preset's other values on the printed defaults.  The FMU
     applies only start values that differ from the registry's defaults, so a preset's
     ``machine_stiffness`` could not be set back to 0 (rigid) there."""
-    from ._core import registry
+    from ..shared._core import registry
 
     own = {k: v for k, v in registry.PRESETS[preset].items() if k != "machine_stiffness"}
     return {**own, "preset": registry.DEFAULT_PRESET}
@@ -124,7 +124,7 @@ def check_size(stop_time: float | None, step_size: float | None,
     communication steps."""
     from stz_core.results import MAX_RESULT_BYTES
 
-    from .clock import default_experiment
+    from ..shared.clock import default_experiment
 
     de = default_experiment()
     t_end = float(de.stop_time if stop_time is None else stop_time)
@@ -233,7 +233,7 @@ def cosimulate(
     stop it between two FMU calls, free both FMUs and raise KeyboardInterrupt
     or ``Terminated`` here, never inside an FMU.
     """
-    from ._core import registry
+    from ..shared._core import registry
 
     gv = dict(gouge_values or {})
     preset = gv.pop("preset", None)

@@ -7,9 +7,9 @@ checked by the core against the registry's ranges only, so whatever the
 registry allows (for example a negative strain rate) the FMU accepts.
 
 The FMI side (variables, state machine, refusals, clock, state format) is
-:class:`fmu.shell_base.ShellBase`; this module holds only the model, and
-imports neither pythonfmu nor pythonfmu3.  :class:`fmu.gouge_slave.StzGouge`
-(FMI 2.0) and :class:`fmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
+:class:`fmu.pythonfmu.shell_base.ShellBase`; this module holds only the model, and
+imports neither pythonfmu nor pythonfmu3.  :class:`fmu.pythonfmu.gouge_slave.StzGouge`
+(FMI 2.0) and :class:`fmu.pythonfmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from .clock import default_experiment
+from ..shared import _core
+from ..shared.clock import default_experiment
 from .shell_base import Refusal
 
 registry = _core.registry
@@ -58,7 +58,7 @@ def fmu_parameters() -> list[Any]:
 
 class GougeModel:
     """Sheared granular gouge layer (Kothari-Elbanna STZ model): the model part of
-    a slave; mixed in before a shell (:class:`fmu.shell_base.ShellBase` binding)."""
+    a slave; mixed in before a shell (:class:`fmu.pythonfmu.shell_base.ShellBase` binding)."""
 
     author = "stz-gouge developers"
     description = (

@@ -15,7 +15,7 @@ shears by exactly the block's displacement / thickness.  The block starts at
 ``initial_velocity_fraction`` x the load point's velocity (default: moving
 with it) with the spring unstretched.
 
-The FMI side is :class:`fmu.shell.FmuShell`; this module holds only the model.
+The FMI side is :class:`fmu.pythonfmu.shell.FmuShell`; this module holds only the model.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from .clock import default_experiment
-from .loader_params import LOADER_DEFAULTS, LOADER_REGISTRY, ParameterError, resolve_loader
+from ..shared.clock import default_experiment
+from ..shared.loader_params import LOADER_DEFAULTS, LOADER_REGISTRY, ParameterError, resolve_loader
 from .shell import FmuShell, Refusal
 from .spring_block import BlockState, step
 

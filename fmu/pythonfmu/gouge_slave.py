@@ -1,7 +1,7 @@
 """``StzGouge``: the gouge layer as an FMI 2.0 co-simulation slave (pythonfmu).
 
-The model is :class:`fmu.gouge_model.GougeModel` (shared with the FMI 3.0
-slave :mod:`fmu.gouge_slave3`); the FMI side is :class:`fmu.shell.FmuShell`.
+The model is :class:`fmu.pythonfmu.gouge_model.GougeModel` (shared with the FMI 3.0
+slave :mod:`fmu.pythonfmu.gouge_slave3`); the FMI side is :class:`fmu.pythonfmu.shell.FmuShell`.
 """
 
 from __future__ import annotations

@@ -97,8 +97,8 @@ def system_structure(stop_time: float, units: dict[str, dict[str, int]]) -> byte
 
 def stick_slip_parameters() -> dict[str, float | int | str]:
     """``component.variable`` -> value of the stick-slip set (see the module doc)."""
+    from ..hosts.cosim import light_block, without_machine_spring
     from ._core import registry
-    from .cosim import light_block, without_machine_spring
 
     # the FMU's preset is the default one already (and fmpy's SSP master sets no strings)
     gouge = {k: v for k, v in without_machine_spring("calibrated").items() if k != "preset"}
