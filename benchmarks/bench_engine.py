@@ -9,6 +9,7 @@ Usage:
   python benchmarks/bench_engine.py calls [--n-cells N]
   python benchmarks/bench_engine.py sensitivity [--preset P] [--run NAME ...]
   python benchmarks/bench_engine.py versus --baseline DIR [--repeats K]
+  python benchmarks/bench_engine.py signals [--repeats K]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
 r10-frictional-unvibrated, preset calibrated on a rigid machine
 (machine_stiffness 0), 200 cells, init_amplitude 0.1, strain 7 (about 25
@@ -300,6 +301,46 @@ def versus(baseline: str, repeats: int) -> None:
           f"{sb['drops']} and {st['drops']} stress drops\n")
 
 
+def signals(repeats: int) -> None:
+    """How long a compiled run takes to act on SIGTERM or SIGINT: ``stz run`` of a run
+    whose steps have become tiny (R0 = 1e6, eps0 = 100, 200 cells, strain 7: its step
+    budget lasts about half a minute), signalled 5 s after its start.  Two times: to
+    the CLI's one-line message (the handler has run: the integration has returned to
+    Python and the partial output is removed) and to the exit of the process (which adds
+    the interpreter's own shutdown)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+
+    cmd = [sys.executable, "-m", "stz_core.cli", "run", "r100-frictional-unvibrated", "--set", "n_cells=200",
+           "--set", "strain_end=7", "--set", "R0=1e6", "--set", "eps0=100"]
+    print(f"### Time from the signal to the message and to the exit of a compiled run, {repeats} repeats\n")
+    print("| signal | exit status | to the message, median (max) s | to the exit, median (max) s |")
+    print("|---|---|---|---|")
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        acted, exited, codes = [], [], set()
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                proc = subprocess.Popen([*cmd, "--out", os.path.join(tmp, "out")], stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.PIPE, text=True)
+                time.sleep(5.0)
+                t0 = time.perf_counter()
+                proc.send_signal(sig)
+                assert proc.stderr is not None
+                for line in proc.stderr:
+                    if "stz: " in line:
+                        acted.append(time.perf_counter() - t0)
+                        break
+                proc.wait(timeout=60)
+                exited.append(time.perf_counter() - t0)
+                codes.add(proc.returncode)
+        print(f"| {sig.name} | {sorted(codes)} | {statistics.median(acted):.3f} ({max(acted):.3f}) "
+              f"| {statistics.median(exited):.3f} ({max(exited):.3f}) |")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -320,6 +361,8 @@ def main() -> None:
     v = sub.add_parser("versus")
     v.add_argument("--baseline", required=True, help="another checkout of the project (its root folder)")
     v.add_argument("--repeats", type=int, default=5)
+    sg = sub.add_parser("signals")
+    sg.add_argument("--repeats", type=int, default=5)
     d = sub.add_parser("calls")
     d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
@@ -330,6 +373,8 @@ def main() -> None:
         scan(pairs)  # type: ignore[arg-type]
     elif args.what == "calls":
         calls(args.n_cells)
+    elif args.what == "signals":
+        signals(args.repeats)
     elif args.what == "versus":
         versus(args.baseline, args.repeats)
     elif args.what == "sensitivity":

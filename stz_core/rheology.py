@@ -33,7 +33,10 @@ def series_modulus(shear_modulus: float, machine_stiffness: float, thickness: fl
     """
     if machine_stiffness == 0.0:
         return float(shear_modulus)
-    return 1.0 / (1.0 / shear_modulus + 1.0 / (machine_stiffness * thickness))
+    kl = machine_stiffness * thickness
+    if kl == 0.0:  # k L below the smallest double: a spring infinitely softer than the layer
+        return 0.0
+    return 1.0 / (1.0 / shear_modulus + 1.0 / kl)
 
 
 def orientation_bias(mu: Array, chi: Array, eps0: float, eps_z: float) -> Array:

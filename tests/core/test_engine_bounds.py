@@ -198,19 +198,52 @@ def test_progress_is_called_often_on_a_crawling_run_and_cancels_it():
     cancel and timeout) ends the run at once."""
     calls: list[float] = []
 
-    class Cancelled(Exception):
+    class CancelledError(Exception):
         pass
 
     def progress(frac: float) -> None:
         calls.append(time.perf_counter())
         if calls[-1] - calls[0] > 1.0:
-            raise Cancelled
+            raise CancelledError
 
     resolved = RunSpec("r100-frictional-unvibrated", None,
                        {"n_cells": 100, "strain_end": 7.0, "R0": 1e6, "eps0": 100.0}).resolve()
     t0 = time.perf_counter()
-    with pytest.raises(Cancelled):
+    with pytest.raises(CancelledError):
         run(resolved, progress=progress)
     assert time.perf_counter() - t0 < 10.0
     gaps = np.diff(calls)
     assert len(calls) >= 5 and gaps.max() < 0.5
+
+
+@pytest.mark.slow
+def test_fmu_do_step_that_stops_making_progress_is_discarded_not_hung(tmp_path):
+    """The pythonfmu gouge FMU (FMI 2.0, in fmpy): a doStep whose integration spends its step
+    budget (R0 = 1e6, eps0 = 100) returns fmi2Discard with the message within seconds, the
+    state unchanged; a subnormal rho input steps normally.  Needs the FMU layer (built here)."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Discard
+
+    from fmu import host
+    from fmu.build import build
+
+    built = build(tmp_path / "build")
+    s = host.load(built.gouge, "gouge", {"n_cells": 30, "R0": 1e6, "eps0": 100.0})
+    try:
+        s.fmu.setReal([s.vr("strain_rate"), s.vr("rho")], [100.0, 0.0])
+        t0 = time.perf_counter()
+        with pytest.raises(FMICallException) as exc:
+            s.fmu.doStep(0.0, 1e-3)
+        assert time.perf_counter() - t0 < 120.0  # the first doStep also compiles the vendored copy
+        assert exc.value.status == fmi2Discard
+        assert "step budget" in s.messages()[-1] and "R0=1000000.0" in s.messages()[-1]
+    finally:
+        s.close()
+    s = host.load(built.gouge, "gouge", {"n_cells": 30})
+    try:
+        s.fmu.setReal([s.vr("rho")], [1e-320])
+        for k in range(3):
+            s.fmu.doStep(k * 1e-4, 1e-4)
+        assert np.isfinite(s.fmu.getReal([s.vr("shear_stress")])[0])
+    finally:
+        s.close()
