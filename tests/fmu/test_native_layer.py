@@ -221,3 +221,34 @@ def test_c_stepper_refuses_bad_inputs_and_keeps_its_state(lib):
             native.advance(dt, g, r)
     after = native.read()
     assert np.array_equal(before["x"], after["x"]) and before["time"] == after["time"]
+
+
+def test_c_elementary_functions_equal_detmath_to_the_last_bit(lib):
+    """stz_math.c against stz_core/detmath.py (the engine's own exp, expm1, tanh, log and
+    powr, in plain double arithmetic): the same bits over the whole range."""
+    import math
+
+    from stz_core import detmath
+
+    f = lib.lib
+    for name in ("stzx_exp", "stzx_expm1", "stzx_tanh", "stzx_log"):
+        getattr(f, name).restype = ctypes.c_double
+        getattr(f, name).argtypes = [ctypes.c_double]
+    f.stzx_powr.restype = ctypes.c_double
+    f.stzx_powr.argtypes = [ctypes.c_double, ctypes.c_double]
+    rng = np.random.default_rng(17)
+    xs = np.concatenate([rng.uniform(-750.0, 715.0, 4000), rng.uniform(-3.0, 3.0, 4000),
+                         10.0 ** rng.uniform(-30, 2.5, 2000) * rng.choice([-1.0, 1.0], 2000),
+                         [0.0, -0.0, math.inf, -math.inf, math.nan, 709.78, -745.1, 19.1, -19.1, 1.0, -1.0]])
+
+    def same(a: float, b: float) -> bool:
+        return (a == b and math.copysign(1.0, a) == math.copysign(1.0, b)) or (a != a and b != b)
+
+    for x in map(float, xs):
+        assert same(f.stzx_exp(x), detmath.exp(x)), x
+        assert same(f.stzx_expm1(x), detmath.expm1(x)), x
+        assert same(f.stzx_tanh(x), detmath.tanh(x)), x
+        if x >= 0.0:
+            assert same(f.stzx_log(x), detmath.log(x)), x
+            y = float(rng.uniform(-1.0, -0.1))
+            assert same(f.stzx_powr(x, y), detmath.powr(x, y)), (x, y)

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "stz_bdf.h"
+#include "stz_math.h"
 #include "stz_model.h"
 
 #define MAX_ORDER STZ_BDF_MAX_ORDER
@@ -163,7 +164,7 @@ void stz_bdf_init(stz_bdf *b, const double *x0, double t0, double t_bound, doubl
     fs[STZ_F_TBOUND] = t_bound;
     fs[STZ_F_RTOL] = rtol;
     fs[STZ_F_ATOL] = atol;
-    fs[STZ_F_NEWTON_TOL] = max2(10.0 * EPS / rtol, min2(0.03, pow(rtol, 0.5)));
+    fs[STZ_F_NEWTON_TOL] = max2(10.0 * EPS / rtol, min2(0.03, sqrt(rtol)));
     fs[STZ_F_G0] = inputs[0];
     fs[STZ_F_GS] = inputs[1];
     fs[STZ_F_TG] = inputs[2];
@@ -191,7 +192,7 @@ void stz_bdf_init(stz_bdf *b, const double *x0, double t0, double t_bound, doubl
         if (d1 <= 1e-15 && d2 <= 1e-15)
             h1 = max2(1e-6, h0 * 1e-3);
         else
-            h1 = pow(0.01 / max2(d1, d2), 0.5);
+            h1 = sqrt(0.01 / max2(d1, d2));
         h_abs = min2(min2(100.0 * h0, h1), interval);
     }
     fs[STZ_F_H] = h_abs;
@@ -364,7 +365,7 @@ long stz_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eva
                 error_norm = sqrt(sq / n3);
             }
             if (error_norm > 1.0) {
-                double factor = max2(MIN_FACTOR, safety * pow(error_norm, -1.0 / (order + 1)));
+                double factor = max2(MIN_FACTOR, safety * stz_powr(error_norm, -1.0 / (order + 1)));
                 h_abs *= factor;
                 change_D(b, order, factor);
                 iv[STZ_I_NEQ] = 0;
@@ -409,9 +410,9 @@ long stz_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eva
             } else {
                 e_p = INFINITY;
             }
-            f_m = e_m > 0.0 ? pow(e_m, -1.0 / order) : INFINITY;
-            f_0 = error_norm > 0.0 ? pow(error_norm, -1.0 / (order + 1)) : INFINITY;
-            f_p = e_p > 0.0 ? pow(e_p, -1.0 / (order + 2)) : INFINITY;
+            f_m = e_m > 0.0 ? stz_powr(e_m, -1.0 / order) : INFINITY;
+            f_0 = error_norm > 0.0 ? stz_powr(error_norm, -1.0 / (order + 1)) : INFINITY;
+            f_p = e_p > 0.0 ? stz_powr(e_p, -1.0 / (order + 2)) : INFINITY;
             /* np.argmax picks the first maximum */
             best = f_m;
             delta = -1;

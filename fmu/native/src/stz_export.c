@@ -4,6 +4,7 @@
 #include <stdlib.h>
 
 #include "stz_layer.h"
+#include "stz_math.h"
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -89,3 +90,13 @@ EXPORT const stz_param *stzx_loader_param(int i) { return i >= 0 && i < LDRP_COU
 EXPORT int stzx_preset_count(void) { return STZ_N_PRESETS; }
 
 EXPORT const stz_preset *stzx_preset(int i) { return i >= 0 && i < STZ_N_PRESETS ? &STZ_PRESETS[i] : NULL; }
+
+EXPORT double stzx_exp(double x) { return stz_exp(x); }
+
+EXPORT double stzx_expm1(double x) { return stz_expm1(x); }
+
+EXPORT double stzx_tanh(double x) { return stz_tanh(x); }
+
+EXPORT double stzx_log(double x) { return stz_log(x); }
+
+EXPORT double stzx_powr(double x, double y) { return stz_powr(x, y); }

@@ -1,15 +1,22 @@
-/* The elementary functions of the layer's arithmetic, in one place.
- *
- * Every exp, expm1 and tanh of the native layer goes through these three, so
- * that the arithmetic a run depends on can be replaced in one file (they are
- * the ones the compiled engine, stz_core/kernels.py, takes from its library:
- * libm.exp, math.expm1 and math.tanh).  stz_math.c defines them.
- */
+/* The elementary functions of the layer's arithmetic, in one place: exp, expm1,
+ * tanh, log and x^y of stz_core/detmath.py, transcribed (stz_math.c), so that
+ * the native layer computes the same bits as the compiled engine on any
+ * machine and with any C library.  Every transcendental function of the
+ * native layer goes through these. */
 #ifndef STZ_MATH_H
 #define STZ_MATH_H
 
+/* e^x (detmath.exp) */
 double stz_exp(double x);
+/* e^x - 1 (detmath.expm1) */
 double stz_expm1(double x);
+/* tanh(x) (detmath.tanh) */
 double stz_tanh(double x);
+/* t / (t + 2) for t = expm1(2|x|): tanh(|x|) below |x| = 1 (detmath.tanh_from_expm1) */
+double stz_tanh_from_expm1(double t);
+/* natural logarithm (detmath.log) */
+double stz_log(double x);
+/* x^y for x > 0 as exp(y log x), for the integrator's step factors (detmath.powr) */
+double stz_powr(double x, double y);
 
 #endif

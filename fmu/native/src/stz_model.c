@@ -6,7 +6,7 @@
 #include "stz_math.h"
 #include "stz_model.h"
 
-/* From here on tanh is 1 in double precision (kernels.TANH_ONE). */
+/* From here on tanh is 1 in double precision (kernels.TANH_ONE = detmath.TANH_ONE). */
 #define TANH_ONE 19.1
 
 /* tanh by its series u - u^3/3 where that is exact to rounding (kernels.tanh). */
@@ -21,10 +21,10 @@ static double exp_neg(double a) {
     return stz_exp(-a);
 }
 
-/* The library call from which tanh_end makes tanh(x) (kernels._tanh_lib). */
+/* The call from which tanh_end makes tanh(x), as detmath.tanh computes it (kernels._tanh_lib). */
 static double tanh_lib(double x) {
     double a = fabs(x);
-    if (a < 1.0) return stz_expm1(-2.0 * a);
+    if (a < 1.0) return stz_expm1(2.0 * a);
     if (a < TANH_ONE) return stz_exp(2.0 * a);
     return 0.0;
 }
@@ -33,7 +33,7 @@ static double tanh_lib(double x) {
 static double tanh_end(double x, double t) {
     double a = fabs(x), z;
     if (a < 1.0)
-        z = -t / (t + 2.0);
+        z = stz_tanh_from_expm1(t);
     else if (a < TANH_ONE)
         z = 1.0 - 2.0 / (t + 1.0);
     else if (a >= TANH_ONE)
