@@ -146,3 +146,65 @@ class NativeLayer:
     def outputs(self) -> dict[str, float]:
         """The scalar outputs at the current state."""
         return self.read()["outputs"]
+
+
+class NativeIntegrator:
+    """The C integrator behind :class:`stz_core.integrators.Integrator`'s interface (the
+    compiled engine's :class:`~stz_core.engine_compiled.CompiledIntegrator`, step for step),
+    so that a whole run of :func:`stz_core.run.run` can be integrated by the C code."""
+
+    #: The outputs of a run are then computed as the compiled engine's are.
+    name = "compiled"
+
+    def __init__(self, lib: NativeLib, model: Any, rtol: float, atol: float) -> None:
+        from stz_core import kernels
+
+        f = lib.lib
+        d, p = ctypes.c_double, ctypes.c_void_p
+        f.stzx_bdf_new.argtypes, f.stzx_bdf_new.restype = [ctypes.c_int], p
+        f.stzx_bdf_free.argtypes = [p]
+        f.stzx_bdf_init.argtypes = [p, _D, d, d, d, d, d, _D, _D]
+        f.stzx_bdf_steps.argtypes = [p, _D, _D, ctypes.c_long, _D, ctypes.c_long, _D]
+        f.stzx_bdf_steps.restype = ctypes.c_long
+        f.stzx_bdf_read.argtypes = [p, _D, _L]
+        self._lib, self.model, self.rtol, self.atol = lib, model, float(rtol), float(atol)
+        self.c = kernels.constants_array(model)
+        self._h = f.stzx_bdf_new(model.n)
+        if not self._h:
+            raise MemoryError("the native integrator could not be allocated")
+
+    def __del__(self) -> None:
+        h, self._h = getattr(self, "_h", None), None
+        if h:
+            self._lib.lib.stzx_bdf_free(h)
+
+    def integrate(self, x0: np.ndarray, t0: float, t1: float, inputs: Any, first_step: float | None,
+                  t_eval: np.ndarray | None = None, on_step: Any = None) -> Any:
+        """See :class:`stz_core.integrators.Integrator` (``on_step`` is called once, at the end)."""
+        from stz_core import bdf
+        from stz_core.integrators import Solution, SolverError, WorkCounters
+
+        f = self._lib.lib
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        fs0 = -1.0 if first_step is None else min(float(first_step), t1 - t0)
+        ins = np.ascontiguousarray(inputs.as_array(), dtype=float)
+        f.stzx_bdf_init(self._h, _ptr(x0), float(t0), float(t1), fs0, self.rtol, self.atol, _ptr(ins),
+                        _ptr(self.c))
+        times = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
+        samples = np.empty((max(times.size, 1), x0.size))
+        y = x0.copy()
+        fs, iv = np.empty(bdf.N_F), np.zeros(bdf.N_I, dtype=np.int64)
+        f.stzx_bdf_steps(self._h, _ptr(self.c), _ptr(times), times.size, _ptr(samples), 1 << 62, _ptr(y))
+        f.stzx_bdf_read(self._h, _ptr(fs), _ptr(iv))
+        if on_step is not None and iv[bdf.I_STATUS] != bdf.TOO_SMALL_STEP:
+            on_step(float(fs[bdf.F_T]))
+        counters = WorkCounters(int(iv[bdf.I_NFEV]), int(iv[bdf.I_NJEV]), int(iv[bdf.I_NLU]),
+                                int(iv[bdf.I_NSTEPS]))
+        if iv[bdf.I_STATUS] == bdf.TOO_SMALL_STEP:
+            raise SolverError(f"integrator failed at t = {fs[bdf.F_T]:.6g} s: "
+                              "Required step size is less than spacing between numbers.")
+        if not np.all(np.isfinite(y)):
+            raise SolverError(f"integrator produced a non-finite state at t = {t1:.6g} s")
+        samples = samples[: times.size]
+        samples[int(iv[bdf.I_KEVAL]):] = y
+        return Solution(y, float(fs[bdf.F_H]) or None, None if t_eval is None else samples, counters)

@@ -100,3 +100,35 @@ EXPORT double stzx_tanh(double x) { return stz_tanh(x); }
 EXPORT double stzx_log(double x) { return stz_log(x); }
 
 EXPORT double stzx_powr(double x, double y) { return stz_powr(x, y); }
+
+/* the C integrator alone, for driving it through a run's loading pieces */
+EXPORT stz_bdf *stzx_bdf_new(int n) {
+    stz_bdf *b = malloc(sizeof *b);
+    if (b && !stz_bdf_alloc(b, n)) {
+        free(b);
+        return NULL;
+    }
+    return b;
+}
+
+EXPORT void stzx_bdf_free(stz_bdf *b) {
+    if (!b) return;
+    stz_bdf_free(b);
+    free(b);
+}
+
+EXPORT void stzx_bdf_init(stz_bdf *b, const double *x0, double t0, double t1, double first, double rtol,
+                          double atol, const double *inputs, const double *c) {
+    stz_bdf_init(b, x0, t0, t1, first, rtol, atol, inputs, c);
+}
+
+EXPORT long stzx_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eval, double *samples,
+                           long max_steps, double *y) {
+    return stz_bdf_steps(b, c, t_eval, n_eval, samples, max_steps, y);
+}
+
+EXPORT void stzx_bdf_read(const stz_bdf *b, double *fs, long *iv) {
+    int i;
+    for (i = 0; i < STZ_N_F; i++) fs[i] = b->fs[i];
+    for (i = 0; i < STZ_N_I; i++) iv[i] = b->iv[i];
+}

@@ -2,6 +2,9 @@
  * registry's parameters and presets (fmu/gouge_model.py's model, natively).
  * Inputs: strain_rate, rho (held over each step).  Outputs: stz_layer.h's
  * STZ_O_*; arrays (FMI 3.0): chi, plastic_strain_rate, y. */
+#if defined(STZ_BENCH_CLOCK) && !defined(_POSIX_C_SOURCE)
+#define _POSIX_C_SOURCE 199309L /* clock_gettime, for benchmarks/bench_native.py's build only */
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -118,8 +121,27 @@ int model_initialize(fmu_instance *c, char *msg, size_t len) {
     return 0;
 }
 
+#ifdef STZ_BENCH_CLOCK
+#include <time.h>
+/* CPU seconds spent inside the layer's advance (benchmarks/bench_native.py: the FMI overhead
+ * of a step is the rest) */
+__attribute__((visibility("default"))) double stz_bench_inside = 0.0;
+
+static double cpu_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+#endif
+
 int model_step(fmu_instance *c, double t, double h, char *msg, size_t len) {
+#ifdef STZ_BENCH_CLOCK
+    double t0 = cpu_now();
+#endif
     int status = stz_layer_advance(&G->layer, h, c->inputs[IN_STRAIN_RATE], c->inputs[IN_RHO], msg, len);
+#ifdef STZ_BENCH_CLOCK
+    stz_bench_inside += cpu_now() - t0;
+#endif
     return status == STZ_OK ? FMU_OK : FMU_DISCARD;
 }
 
