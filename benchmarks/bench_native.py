@@ -235,6 +235,13 @@ def first_step(exe: Path, plain: tuple, fmu: Path, starts: int) -> list[str]:
             f"{max(py_wall) * 1e3:.0f} | {med(py_cpu) * 1e3:.0f} |"]
 
 
+def _record(steps: object) -> list[object]:
+    """The arrays of a run's step record (a mapping of series, or one array)."""
+    if isinstance(steps, dict):
+        return [steps[k] for k in sorted(steps)]
+    return [steps]
+
+
 def scenarios(lib: NativeLib) -> list[str]:
     rows = ["| preset | scenario | compiled (s) | native (s) | steps (c/n) | max stress diff / p "
             "| drops (c/n) |",
@@ -258,11 +265,15 @@ def scenarios(lib: NativeLib) -> list[str]:
             pr = float(a.params["pressure"])
             ds = float(np.max(np.abs(a["shear_stress"] - b["shear_stress"]))) / pr
             worst = max(worst, ds)
-            same_steps += a.counters.nsteps == b.counters.nsteps
+            sa, sb = getattr(a, "steps", None), getattr(b, "steps", None)
+            same_steps += a.counters.nsteps == b.counters.nsteps and (
+                sa is None or all(np.array_equal(np.asarray(u), np.asarray(v))
+                                  for u, v in zip(_record(sa), _record(sb), strict=True)))
             rows.append(f"| {preset} | {name} | {wall['compiled']:.3f} | {wall['native']:.3f} "
                         f"| {a.counters.nsteps}/{b.counters.nsteps} | {ds:.1e} "
                         f"| {a.diagnostics.n_drops}/{b.diagnostics.n_drops} |")
-    rows.append(f"\nLargest stress difference {worst:.1e} p; the same number of steps in {same_steps} of "
+    rows.append(f"\nLargest stress difference {worst:.1e} p; the same steps (count and, where the run "
+                f"records them, every accepted step's time, strain and stress) in {same_steps} of "
                 f"{2 * len(SCENARIOS)} runs.")
     return rows
 

@@ -23,7 +23,7 @@ from .compile import layer_library
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_long)
 
-#: Output names in the order of the C outputs (fmu/gouge_model.py's OUTPUTS).
+#: Output names in the order of the C outputs (fmu/pythonfmu/gouge_model.py's OUTPUTS).
 OUTPUT_NAMES = ("shear_stress", "slip", "localization_fraction", "mu", "band_width", "chi_max", "chi_mean",
                 "mean_plastic_strain_rate", "strain")
 
@@ -179,27 +179,45 @@ class NativeIntegrator:
             self._lib.lib.stzx_bdf_free(h)
 
     def integrate(self, x0: np.ndarray, t0: float, t1: float, inputs: Any, first_step: float | None,
-                  t_eval: np.ndarray | None = None, on_step: Any = None) -> Any:
-        """See :class:`stz_core.integrators.Integrator` (``on_step`` is called once, at the end)."""
+                  t_eval: np.ndarray | None = None, on_step: Any = None, max_steps: int | None = None,
+                  record: bool = False) -> Any:
+        """See :class:`stz_core.integrators.Integrator`.  The C steps are taken one per call
+        when the accepted steps are recorded (``record``), else all in one call; the
+        integrator's state persists between calls, so this changes no result."""
         from stz_core import bdf
-        from stz_core.integrators import Solution, SolverError, WorkCounters
+        from stz_core.integrators import MAX_STEPS, Solution, SolverError, StepBudgetError, WorkCounters
 
         f = self._lib.lib
         x0 = np.ascontiguousarray(x0, dtype=float)
+        n3 = x0.size
         fs0 = -1.0 if first_step is None else min(float(first_step), t1 - t0)
+        budget = MAX_STEPS if max_steps is None else int(max_steps)
         ins = np.ascontiguousarray(inputs.as_array(), dtype=float)
         f.stzx_bdf_init(self._h, _ptr(x0), float(t0), float(t1), fs0, self.rtol, self.atol, _ptr(ins),
                         _ptr(self.c))
         times = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
-        samples = np.empty((max(times.size, 1), x0.size))
+        samples = np.empty((max(times.size, 1), n3))
         y = x0.copy()
         fs, iv = np.empty(bdf.N_F), np.zeros(bdf.N_I, dtype=np.int64)
-        f.stzx_bdf_steps(self._h, _ptr(self.c), _ptr(times), times.size, _ptr(samples), 1 << 62, _ptr(y))
         f.stzx_bdf_read(self._h, _ptr(fs), _ptr(iv))
-        if on_step is not None and iv[bdf.I_STATUS] != bdf.TOO_SMALL_STEP:
+        steps: list[tuple[float, float, float]] = []
+        while iv[bdf.I_STATUS] == bdf.RUNNING:
+            if iv[bdf.I_NSTEPS] >= budget:
+                raise StepBudgetError(f"integration stopped: the step budget of {budget} steps is spent "
+                                      f"at t = {fs[bdf.F_T]:.6g} s of {t1:.6g} s "
+                                      f"(step size {fs[bdf.F_H]:.3g} s)")
+            chunk = 1 if record else budget - int(iv[bdf.I_NSTEPS])
+            taken = f.stzx_bdf_steps(self._h, _ptr(self.c), _ptr(times), times.size, _ptr(samples),
+                                     chunk, _ptr(y))
+            f.stzx_bdf_read(self._h, _ptr(fs), _ptr(iv))
+            if record and taken:
+                steps.append((float(fs[bdf.F_T]), float(y[n3 - 1]), float(y[n3 - 3])))
+        if on_step is not None and iv[bdf.I_STATUS] == bdf.FINISHED:
             on_step(float(fs[bdf.F_T]))
         counters = WorkCounters(int(iv[bdf.I_NFEV]), int(iv[bdf.I_NJEV]), int(iv[bdf.I_NLU]),
                                 int(iv[bdf.I_NSTEPS]))
+        if iv[bdf.I_STATUS] == bdf.NOT_FINITE:
+            raise SolverError(f"integrator failed at t = {t0:.6g} s: the right-hand side is not finite")
         if iv[bdf.I_STATUS] == bdf.TOO_SMALL_STEP:
             raise SolverError(f"integrator failed at t = {fs[bdf.F_T]:.6g} s: "
                               "Required step size is less than spacing between numbers.")
@@ -207,4 +225,5 @@ class NativeIntegrator:
             raise SolverError(f"integrator produced a non-finite state at t = {t1:.6g} s")
         samples = samples[: times.size]
         samples[int(iv[bdf.I_KEVAL]):] = y
-        return Solution(y, float(fs[bdf.F_H]) or None, None if t_eval is None else samples, counters)
+        rec = (np.array(steps).T.reshape(3, -1) if steps else np.empty((3, 0))) if record else None
+        return Solution(y, float(fs[bdf.F_H]) or None, None if t_eval is None else samples, counters, rec)

@@ -252,3 +252,4 @@ def test_c_elementary_functions_equal_detmath_to_the_last_bit(lib):
             assert same(f.stzx_log(x), detmath.log(x)), x
             y = float(rng.uniform(-1.0, -0.1))
             assert same(f.stzx_powr(x, y), detmath.powr(x, y)), (x, y)
+

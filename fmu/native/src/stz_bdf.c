@@ -155,7 +155,7 @@ static double max2(double a, double b) { return b > a ? b : a; }
 
 void stz_bdf_init(stz_bdf *b, const double *x0, double t0, double t_bound, double first_step, double rtol,
                   double atol, const double inputs[5], const double *c) {
-    int n3 = b->n3, i;
+    int n3 = b->n3, i, start_finite;
     double *fs = b->fs, h_abs;
     double *f0 = b->tmp, *x1 = b->tmp + n3, *f1 = b->tmp + 2 * n3, *scale = b->scale;
     ensure_coefficients();
@@ -196,7 +196,8 @@ void stz_bdf_init(stz_bdf *b, const double *x0, double t0, double t_bound, doubl
         h_abs = min2(min2(100.0 * h0, h1), interval);
     }
     fs[STZ_F_H] = h_abs;
-    jac(b, x0, t0, c);
+    start_finite = isfinite(h_abs) && h_abs > 0.0;
+    for (i = 0; i < n3; i++) start_finite &= isfinite(f0[i]) ? 1 : 0;
     for (i = 0; i < STZ_BDF_ROWS * n3; i++) b->D[i] = 0.0;
     for (i = 0; i < n3; i++) {
         b->D[i] = x0[i];
@@ -205,7 +206,8 @@ void stz_bdf_init(stz_bdf *b, const double *x0, double t0, double t_bound, doubl
     b->iv[STZ_I_ORDER] = 1;
     b->iv[STZ_I_NEQ] = 0;
     b->iv[STZ_I_LU] = 0;
-    b->iv[STZ_I_STATUS] = STZ_BDF_RUNNING;
+    b->iv[STZ_I_STATUS] = start_finite ? STZ_BDF_RUNNING : STZ_BDF_NOT_FINITE;
+    if (start_finite) jac(b, x0, t0, c);
 }
 
 /* scipy's BdfDenseOutput at one time (bdf._dense) */
@@ -258,7 +260,7 @@ long stz_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eva
         while (!accepted) {
             int converged = 0;
             double a, ch;
-            if (h_abs < min_step) {
+            if (!(h_abs >= min_step)) { /* also for a nan step size */
                 iv[STZ_I_STATUS] = STZ_BDF_TOO_SMALL_STEP;
                 return taken;
             }
@@ -364,8 +366,9 @@ long stz_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eva
                 }
                 error_norm = sqrt(sq / n3);
             }
-            if (error_norm > 1.0) {
-                double factor = max2(MIN_FACTOR, safety * stz_powr(error_norm, -1.0 / (order + 1)));
+            if (!(error_norm <= 1.0)) { /* rejected, also for a nan error */
+                double factor = safety * stz_powr(error_norm, -1.0 / (order + 1));
+                factor = factor > MIN_FACTOR ? factor : MIN_FACTOR; /* MIN_FACTOR for nan */
                 h_abs *= factor;
                 change_D(b, order, factor);
                 iv[STZ_I_NEQ] = 0;

@@ -28,6 +28,8 @@ enum { STZ_I_ORDER, STZ_I_NEQ, STZ_I_LU, STZ_I_STATUS, STZ_I_NFEV, STZ_I_NJEV, S
 #define STZ_BDF_RUNNING 0
 #define STZ_BDF_FINISHED 1
 #define STZ_BDF_TOO_SMALL_STEP (-1)
+/* the right-hand side at the start, and so the first step, is not finite */
+#define STZ_BDF_NOT_FINITE (-2)
 
 typedef struct {
     int n;       /* cells */

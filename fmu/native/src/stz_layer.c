@@ -116,6 +116,15 @@ void stz_layer_update_outputs(stz_layer *L) {
     L->out[STZ_O_STRAIN] = x[n + 2];
 }
 
+/* integrators.step_budget: the steps an integration over a strain may take (its constants
+ * generated into stz_registry.h from stz_core/integrators.py) */
+static long step_budget(double strain) {
+    double s = strain == strain ? strain : 0.0, n = STZ_STEPS_PER_STRAIN * s;
+    n = n > STZ_MIN_STEPS ? n : STZ_MIN_STEPS;
+    n = n < STZ_MAX_STEPS ? n : STZ_MAX_STEPS;
+    return (long)n;
+}
+
 /* layer.check_input: an input against its registry range */
 static int check_input(int index, double value, char *msg, size_t len) {
     double out;
@@ -127,6 +136,7 @@ static int check_input(int index, double value, char *msg, size_t len) {
 
 int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len) {
     int n3 = L->n + 3, i;
+    long budget;
     double inputs[5], first;
     stz_bdf *b = &L->bdf;
     if (!(isfinite(dt) && dt > 0.0)) {
@@ -142,14 +152,23 @@ int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, c
     inputs[3] = rho;
     inputs[4] = 0.0;
     first = L->next_step > 0.0 ? (L->next_step < dt ? L->next_step : dt) : -1.0;
+    budget = step_budget(fabs(strain_rate) * dt);
     stz_bdf_init(b, L->x, 0.0, dt, first, L->rtol, L->atol, inputs, L->c);
     memcpy(L->x_new, L->x, sizeof(double) * n3);
-    while (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING)
-        stz_bdf_steps(b, L->c, NULL, 0, NULL, (long)1 << 62, L->x_new);
+    if (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) stz_bdf_steps(b, L->c, NULL, 0, NULL, budget, L->x_new);
     L->counters[0] += b->iv[STZ_I_NFEV];
     L->counters[1] += b->iv[STZ_I_NJEV];
     L->counters[2] += b->iv[STZ_I_NLU];
     L->counters[3] += b->iv[STZ_I_NSTEPS];
+    if (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) {
+        snprintf(msg, len, "integration stopped: the step budget of %ld steps is spent at t = %.6g s of %.6g s "
+                           "(step size %.3g s)", budget, b->fs[STZ_F_T], dt, b->fs[STZ_F_H]);
+        return STZ_SOLVER_ERROR;
+    }
+    if (b->iv[STZ_I_STATUS] == STZ_BDF_NOT_FINITE) {
+        snprintf(msg, len, "integrator failed at t = 0 s: the right-hand side is not finite");
+        return STZ_SOLVER_ERROR;
+    }
     if (b->iv[STZ_I_STATUS] == STZ_BDF_TOO_SMALL_STEP) {
         snprintf(msg, len, "integrator failed at t = %.6g s: Required step size is less than spacing "
                            "between numbers.", b->fs[STZ_F_T]);

@@ -11,7 +11,7 @@
 #include "stz_model.h"
 #include "stz_registry.h"
 
-/* The scalar outputs, in the order of fmu/gouge_model.py's OUTPUTS. */
+/* The scalar outputs, in the order of fmu/pythonfmu/gouge_model.py's OUTPUTS. */
 enum { STZ_O_SHEAR_STRESS, STZ_O_SLIP, STZ_O_LOCALIZATION_FRACTION, STZ_O_MU, STZ_O_BAND_WIDTH,
        STZ_O_CHI_MAX, STZ_O_CHI_MEAN, STZ_O_MEAN_PLASTIC_STRAIN_RATE, STZ_O_STRAIN, STZ_N_OUT };
 

@@ -160,7 +160,7 @@ typedef struct {
 static void derived(const double *c, double strain_rate, double rho, derived_t *o) {
     double tau = c[STZ_C_TAU], R0 = c[STZ_C_R0];
     int vib = rho > 0.0;
-    double *d = o->d;
+    double *d = o->d; /* rho itself at [16], see the vibration part of local_rates */
     d[0] = c[STZ_C_EPS0] / c[STZ_C_EPSZ];
     d[1] = c[STZ_C_A];
     d[2] = c[STZ_C_B];
@@ -178,7 +178,7 @@ static void derived(const double *c, double strain_rate, double rho, derived_t *
     d[13] = o->qlocal ? 1.0 : 0.0;
     d[14] = tau * strain_rate;
     d[15] = tau;
-    d[16] = vib ? 1.0 / rho : 0.0;
+    d[16] = rho;
     d[17] = 1.0 / c[STZ_C_CHITILDE];
 }
 
@@ -234,7 +234,8 @@ static void local_rates(int n, const double *x, const derived_t *dv, double *g, 
     if (d[12] > 0.0) {
         for (i = 0; i < n; i++) {
             double q = dv->qlocal ? d[15] * g[i] : d[14];
-            src[i] += d[12] * (1.0 - exp_neg((q * q) * d[16]) * x[i] * d[17]); /* vibration part */
+            /* q^2 / rho by a division, not times a reciprocal: 1 / rho overflows for a subnormal rho */
+            src[i] += d[12] * (1.0 - exp_neg((q * q) / d[16]) * x[i] * d[17]); /* vibration part */
         }
     }
 }

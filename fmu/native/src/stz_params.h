@@ -1,5 +1,5 @@
 /* Parameter tables: the types of the tables that fmu/native/codegen.py writes
- * from the registries (stz_core/registry.py, fmu/loader_params.py) into the
+ * from the registries (stz_core/registry.py, fmu/shared/loader_params.py) into the
  * generated stz_registry.h / stz_registry.c at build time, and the checks of
  * Parameter.validate and registry.resolve. */
 #ifndef STZ_PARAMS_H

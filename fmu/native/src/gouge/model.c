@@ -1,5 +1,5 @@
 /* StzGouge's callbacks (fmu_common.h): the gouge layer of stz_layer.c under the
- * registry's parameters and presets (fmu/gouge_model.py's model, natively).
+ * registry's parameters and presets (fmu/pythonfmu/gouge_model.py's model, natively).
  * Inputs: strain_rate, rho (held over each step).  Outputs: stz_layer.h's
  * STZ_O_*; arrays (FMI 3.0): chi, plastic_strain_rate, y. */
 #if defined(STZ_BENCH_CLOCK) && !defined(_POSIX_C_SOURCE)
