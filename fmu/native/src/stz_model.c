@@ -6,7 +6,7 @@
 #include "stz_math.h"
 #include "stz_model.h"
 
-/* From here on tanh is 1 in double precision (kernels.TANH_ONE). */
+/* From here on tanh is 1 in double precision (kernels.TANH_ONE = detmath.TANH_ONE). */
 #define TANH_ONE 19.1
 
 /* tanh by its series u - u^3/3 where that is exact to rounding (kernels.tanh). */
@@ -21,10 +21,10 @@ static double exp_neg(double a) {
     return stz_exp(-a);
 }
 
-/* The library call from which tanh_end makes tanh(x) (kernels._tanh_lib). */
+/* The call from which tanh_end makes tanh(x), as detmath.tanh computes it (kernels._tanh_lib). */
 static double tanh_lib(double x) {
     double a = fabs(x);
-    if (a < 1.0) return stz_expm1(-2.0 * a);
+    if (a < 1.0) return stz_expm1(2.0 * a);
     if (a < TANH_ONE) return stz_exp(2.0 * a);
     return 0.0;
 }
@@ -33,7 +33,7 @@ static double tanh_lib(double x) {
 static double tanh_end(double x, double t) {
     double a = fabs(x), z;
     if (a < 1.0)
-        z = -t / (t + 2.0);
+        z = stz_tanh_from_expm1(t);
     else if (a < TANH_ONE)
         z = 1.0 - 2.0 / (t + 1.0);
     else if (a >= TANH_ONE)
@@ -160,7 +160,7 @@ typedef struct {
 static void derived(const double *c, double strain_rate, double rho, derived_t *o) {
     double tau = c[STZ_C_TAU], R0 = c[STZ_C_R0];
     int vib = rho > 0.0;
-    double *d = o->d;
+    double *d = o->d; /* rho itself at [16], see the vibration part of local_rates */
     d[0] = c[STZ_C_EPS0] / c[STZ_C_EPSZ];
     d[1] = c[STZ_C_A];
     d[2] = c[STZ_C_B];
@@ -178,7 +178,7 @@ static void derived(const double *c, double strain_rate, double rho, derived_t *
     d[13] = o->qlocal ? 1.0 : 0.0;
     d[14] = tau * strain_rate;
     d[15] = tau;
-    d[16] = vib ? 1.0 / rho : 0.0;
+    d[16] = rho;
     d[17] = 1.0 / c[STZ_C_CHITILDE];
 }
 
@@ -234,7 +234,8 @@ static void local_rates(int n, const double *x, const derived_t *dv, double *g, 
     if (d[12] > 0.0) {
         for (i = 0; i < n; i++) {
             double q = dv->qlocal ? d[15] * g[i] : d[14];
-            src[i] += d[12] * (1.0 - exp_neg((q * q) * d[16]) * x[i] * d[17]); /* vibration part */
+            /* q^2 / rho by a division, not times a reciprocal: 1 / rho overflows for a subnormal rho */
+            src[i] += d[12] * (1.0 - exp_neg((q * q) / d[16]) * x[i] * d[17]); /* vibration part */
         }
     }
 }
