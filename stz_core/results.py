@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import json
 import math
 import os
@@ -351,58 +352,156 @@ def _signals_held() -> Iterator[None]:
 # -- writing -----------------------------------------------------------------------------------------------
 
 
+#: File in a temporary ``.NAME.XXXX.new.partial`` folder while its writer works on it: the
+#: writer holds an exclusive ``flock`` on it, so a folder whose owner file is there and
+#: unlocked was left by a writer that died (SIGKILL) and may be removed.
+OWNER = ".stz-writer.lock"
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it (``os.umask`` sets it, which other
+    threads creating files at that moment would see)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # pragma: no cover - no /proc: the classic read-by-setting
+    os.umask(mask)
+    return mask  # pragma: no cover
+
+
+def _apply_umask(folder: Path) -> None:
+    """Give ``folder`` and everything in it the permissions the umask gives new files
+    and folders (files written through ``mkstemp`` are created 0600)."""
+    umask = _umask()
+    for root, dirs, files in os.walk(folder):
+        os.chmod(root, 0o777 & ~umask)
+        for name in files:
+            path = os.path.join(root, name)
+            if not os.path.islink(path):
+                os.chmod(path, 0o666 & ~umask)
+        dirs[:] = [d for d in dirs if not os.path.islink(os.path.join(root, d))]
+
+
 def _temp_folder(target: Path, tag: str) -> Path:
     """A fresh empty folder ``.NAME.XXXX.TAG.partial`` beside ``target``, with the umask's permissions."""
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=f".{tag}.partial", dir=target.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)
+    tmp.chmod(0o777 & ~_umask())
     return tmp
 
 
-def _swap_in(tmp: Path, target: Path) -> None:
+def _claim(tmp: Path) -> int:
+    """Put the locked owner file into the writer's temporary folder ``tmp`` (locked
+    before it appears under its name, so no one sees it unlocked while its writer
+    lives); returns its descriptor, which holds the lock."""
+    fd, name = tempfile.mkstemp(prefix=".stz-writer.", dir=tmp)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        os.rename(name, tmp / OWNER)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _release(tmp: Path, fd: int | None) -> None:
+    """Remove the owner file of ``tmp`` and drop its lock (the folder is finished)."""
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(tmp / OWNER)
+    if fd is not None:
+        os.close(fd)
+
+
+def remove_dead_partials(target: Path) -> list[Path]:
+    """Remove the temporary folders ``.NAME.*.new.partial`` beside ``target`` whose
+    writer is provably dead: their owner file is there and nobody holds its lock
+    (a SIGKILL'ed writer's lock died with it).  Folders without an owner file, or
+    whose owner still holds it, are left alone.  Returns the folders removed."""
+    target = Path(target)
+    removed = []
+    try:
+        entries = list(os.scandir(target.parent))
+    except OSError:
+        return removed
+    prefix = f".{target.name}."
+    for entry in entries:
+        if not (entry.name.startswith(prefix) and entry.name.endswith(".new.partial")):
+            continue
+        if not entry.is_dir(follow_symlinks=False):
+            continue
+        try:
+            fd = os.open(os.path.join(entry.path, OWNER), os.O_RDONLY | os.O_NOFOLLOW)
+        except OSError:  # no owner file: not provably dead
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:  # its writer holds it
+            os.close(fd)
+            continue
+        try:
+            shutil.rmtree(entry.path, ignore_errors=True)
+            removed.append(Path(entry.path))
+        finally:
+            os.close(fd)
+    return removed
+
+
+@contextlib.contextmanager
+def _parent_locked(folder: Path) -> Iterator[None]:
+    """Serialize the final check and rename of writers in ``folder`` (an exclusive
+    ``flock`` on the folder itself; threads and processes alike).  Where a file
+    system has no such locks, the writers go on unserialized."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError:
+        yield
+        return
+    try:
+        with contextlib.suppress(OSError):
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # drops the lock
+
+
+def _swap_in(tmp: Path, target: Path) -> Path | None:
     """Move the finished folder ``tmp`` to ``target``, which is absent, an empty
-    folder or a checked result: the old one goes aside first, comes back if the
-    new one cannot be moved in, and is removed once it is replaced.  SIGINT and
-    SIGTERM wait until this is done."""
+    folder or a checked result: the old one goes aside first and comes back if
+    the new one cannot be moved in.  Returns the folder set aside (to be removed
+    by the caller, outside any lock) or None.  SIGINT and SIGTERM wait until
+    this is done.  A failure is an :class:`OutputError` naming the target."""
     with _signals_held():
         try:
-            os.rename(tmp, target)  # target absent or an empty folder
-            return
-        except OSError as exc:
-            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
-                raise
-        aside = _temp_folder(target, "old")
-        try:
-            os.rename(target, aside)  # replaces the empty placeholder
-        except BaseException:
-            os.rmdir(aside)
-            raise
-        try:
-            os.rename(tmp, target)
-        except BaseException:
             try:
-                os.rename(aside, target)
-            except OSError:
-                # a concurrent writer put its result at target meanwhile: that one stays,
-                # and the old one set aside is not left behind
-                shutil.rmtree(aside, ignore_errors=True)
-            raise
-        shutil.rmtree(aside, ignore_errors=True)
-
-
-def _move_in_unless_taken(tmp: Path, target: Path, kind: str) -> bool:
-    """For ``keep_existing``: move ``tmp`` to ``target`` if that is absent (or an empty
-    folder); True when done, or when a concurrent writer's result of ``kind`` is
-    there already (it is kept, never moved aside).  False: the full swap is needed."""
-    with _signals_held():
-        try:
-            os.rename(tmp, target)
-            return True
-        except OSError as exc:
-            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                os.rename(tmp, target)  # target absent or an empty folder
+                return None
+            except OSError as exc:
+                if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                    raise
+            aside = _temp_folder(target, "old")
+            try:
+                os.rename(target, aside)  # replaces the empty placeholder
+            except BaseException:
+                os.rmdir(aside)
                 raise
-    return kind_of(target) == kind
+            try:
+                os.rename(tmp, target)
+            except BaseException:
+                try:
+                    os.rename(aside, target)
+                except OSError:
+                    # a writer that does not take the folder's lock put its result at target
+                    # meanwhile: that one stays, and the old one set aside is not left behind
+                    shutil.rmtree(aside, ignore_errors=True)
+                raise
+            return aside
+        except OSError as exc:
+            raise OutputError(f"cannot move the result into '{target}': {exc.strerror or exc} "
+                              "(changed by another writer meanwhile?); nothing was replaced") from None
 
 
 @contextlib.contextmanager
@@ -413,37 +512,47 @@ def result_folder(target: Path, kind: str, *, keep_existing: bool = False) -> It
     removed and ``target`` is untouched.
 
     The refusal rules of :func:`check_output` are applied before and again
-    just before the rename.  With ``keep_existing``, a complete result of the
-    same kind already at ``target`` (e.g. written meanwhile by an identical
-    concurrent request) is kept and the new one discarded.
+    just before the rename, which writers in the same folder do one at a time
+    (:func:`_parent_locked`), so concurrent writers of one target each end in
+    their result (the last one stays) or a one-line :class:`OutputError`.
+    With ``keep_existing``, a complete result of the same kind already at
+    ``target`` (e.g. written meanwhile by an identical concurrent request) is
+    kept and the new one discarded.  Temporary folders of dead writers of the
+    same target are removed first (:func:`remove_dead_partials`); the files
+    get the umask's permissions.
     """
     if kind == REPORT:
         raise ValueError("a report is written into a folder with report_items(), not as a whole folder")
     target = check_output(target, kind)
     with terminate_cleanly():
         target.parent.mkdir(parents=True, exist_ok=True)
+        remove_dead_partials(target)
         tmp = _temp_folder(target, "new")
+        owner: int | None = None
+        aside: Path | None = None
         try:
+            owner = _claim(tmp)
             yield tmp
+            _release(tmp, owner)
+            owner = None
             stray = foreign_entry(tmp, kind)
             if stray is not None:  # the rule above would refuse to replace this folder later
                 raise ValueError(f"a {kind} result folder holds only its own files, not '{stray}'")
             write_marker(tmp, kind)
-            reason = _refusal(target, kind)
-            if reason is not None:
-                raise OutputError(reason)
-            if keep_existing and kind_of(target) == kind:
-                return
-            if keep_existing and _move_in_unless_taken(tmp, target, kind):
-                return
-            try:
-                _swap_in(tmp, target)
-            except OSError:
-                if keep_existing and kind_of(target) == kind:
+            _apply_umask(tmp)
+            with _parent_locked(target.parent):
+                if keep_existing and is_result(target, kind) and foreign_entry(target, kind) is None:
                     return
-                raise
+                reason = _refusal(target, kind)
+                if reason is not None:
+                    raise OutputError(reason)
+                aside = _swap_in(tmp, target)
         finally:
+            if owner is not None:
+                _release(tmp, owner)
             shutil.rmtree(tmp, ignore_errors=True)
+            if aside is not None:
+                shutil.rmtree(aside, ignore_errors=True)
 
 
 @contextlib.contextmanager
@@ -475,4 +584,6 @@ def replace_item(src: Path, dst: Path) -> None:
     if not src.is_dir() or not (dst.exists() or dst.is_symlink()):
         os.replace(src, dst)
         return
-    _swap_in(src, dst)
+    aside = _swap_in(src, dst)
+    if aside is not None:
+        shutil.rmtree(aside, ignore_errors=True)
