@@ -102,9 +102,11 @@ def light_block(stiffness: float, gouge_params: Mapping[str, Any], step: float,
 
 def without_machine_spring(preset: str) -> dict[str, Any]:
     """Gouge start values for ``preset`` with its machine spring left out (the loader's
-    spring takes its place): the preset's other values on the printed defaults.  The FMU
-    applies only start values that differ from the registry's defaults, so a preset's
-    ``machine_stiffness`` could not be set back to 0 (rigid) there."""
+    spring takes its place): the preset's other values on the printed defaults, each
+    written out as a start value (an SSP parameter set then lists them all).  Setting
+    ``machine_stiffness`` = 0 under the preset works as well (the FMU applies exactly the
+    values the master sets, docs/fmu.md); this form keeps the SSP and the report as they
+    were."""
     from ._core import registry
 
     own = {k: v for k, v in registry.PRESETS[preset].items() if k != "machine_stiffness"}
@@ -120,7 +122,8 @@ def check_size(stop_time: float | None, step_size: float | None,
     """Refuse, before any work, a co-simulation whose times are not positive
     finite numbers or whose series would not fit ``MAX_RESULT_BYTES`` (the
     memory limit of one result, stz_core.results).  None means the FMU's
-    default experiment; ``names`` name the two in messages (the CLI's flags).  Returns the stop time, the step and the number of
+    default experiment; ``names`` name the two in messages (the CLI's
+    flags).  Returns the stop time, the step and the number of
     communication steps."""
     from stz_core.results import MAX_RESULT_BYTES
 

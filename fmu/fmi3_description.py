@@ -1,7 +1,8 @@
 """Post-processing of the FMI 3.0 modelDescription.xml that pythonfmu3 writes:
 units (``UnitDefinitions`` and a ``unit`` on every Float64 that has one) and
 ``min``/``max`` from the registry, as :mod:`fmu.model_description` does for
-FMI 2.0, from the same :class:`~fmu.model_description.VariableInfo` table.
+FMI 2.0, from the same :class:`~fmu.model_description.VariableInfo` table, and
+the outputs' dependencies in ``ModelStructure`` (:func:`declare_dependencies3`).
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
-from .model_description import BASE_UNITS, ModelDescriptionError, VariableInfo
+from .model_description import BASE_UNITS, Feedthrough, ModelDescriptionError, VariableInfo
 
 #: Children of fmiModelDescription in the order the FMI 3.0 schema requires.
 _ORDER = (
@@ -21,8 +22,45 @@ _ORDER = (
 _NUMERIC = {"Float64": float, "Int32": int}
 
 
-def annotate3(xml_text: bytes, info: Mapping[str, VariableInfo]) -> bytes:
-    """Return the FMI 3.0 ``xml_text`` with units, unit definitions and ranges.
+def declare_dependencies3(root: ET.Element, feedthrough: Feedthrough | None = None) -> None:
+    """Give every ``ModelStructure/Output`` of the FMI 3.0 ``root`` its
+    ``dependencies``: the value references of the inputs named in
+    ``feedthrough`` for it, none by default (an empty list: the output at a
+    communication point depends on no input of that instant, FMI 3.0 section
+    2.4.8).  ``InitialUnknown`` elements are left as they are (without the
+    attribute they depend on every known, which is true of the array outputs
+    sized by a structural parameter).  Unknown names raise
+    :class:`ModelDescriptionError`."""
+    feedthrough = dict(feedthrough or {})
+    variables = root.find("ModelVariables")
+    by_vr = {v.get("valueReference"): v for v in ([] if variables is None else variables)}
+    by_name = {v.get("name"): v for v in by_vr.values()}
+    declared: set[str] = set()
+    for out in root.findall("ModelStructure/Output"):
+        var = by_vr.get(out.get("valueReference"))
+        name = "" if var is None else var.get("name", "")
+        inputs = list(feedthrough.get(name, ()))
+        refs = []
+        for i in inputs:
+            v = by_name.get(i)
+            if v is None or v.get("causality") != "input":
+                raise ModelDescriptionError(f"output '{name}': '{i}' is not an input")
+            refs.append(v.get("valueReference", ""))
+        out.set("dependencies", " ".join(refs))
+        if refs:
+            out.set("dependenciesKind", " ".join("dependent" for _ in refs))
+        else:
+            out.attrib.pop("dependenciesKind", None)
+        declared.add(name)
+    unknown = set(feedthrough) - declared
+    if unknown:
+        raise ModelDescriptionError(f"feedthrough names {sorted(unknown)}, which are not outputs")
+
+
+def annotate3(xml_text: bytes, info: Mapping[str, VariableInfo], *,
+              feedthrough: Feedthrough | None = None) -> bytes:
+    """Return the FMI 3.0 ``xml_text`` with units, unit definitions, ranges and
+    the outputs' dependencies (:func:`declare_dependencies3`).
 
     ``info`` must name every variable; a unit not in :data:`BASE_UNITS` or a
     variable without a description raises :class:`ModelDescriptionError`.
@@ -34,6 +72,7 @@ def annotate3(xml_text: bytes, info: Mapping[str, VariableInfo]) -> bytes:
     variables = root.find("ModelVariables")
     if variables is None:
         raise ModelDescriptionError("modelDescription has no ModelVariables")
+    declare_dependencies3(root, feedthrough)
     used: set[str] = set()
     for var in variables:
         name = var.get("name", "")

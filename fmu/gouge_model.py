@@ -14,7 +14,7 @@ imports neither pythonfmu nor pythonfmu3.  :class:`fmu.gouge_slave.StzGouge`
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -76,7 +76,7 @@ class GougeModel:
         self._out = self._layer.outputs()
         self.add_string_parameter(
             "preset",
-            "named parameter set applied under the parameters set to non-default values; one of "
+            "named parameter set; the parameters the master sets are applied over it; one of "
             + ", ".join(sorted(registry.PRESETS)),
             registry.DEFAULT_PRESET,
         )
@@ -89,12 +89,17 @@ class GougeModel:
             self.add_output(name, text, (lambda n=name: getattr(self._out, n)))
 
     # ----------------------------------------------------------------- model
-    def resolved_parameters(self, values: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """The parameter set of the layer: the preset, then every parameter
-        whose value differs from its registry default (a master that writes
-        all start values therefore does not undo the preset)."""
+    def resolved_parameters(self, values: Mapping[str, Any] | None = None,
+                            master_set: Iterable[str] | None = None) -> dict[str, Any]:
+        """The parameter set of the layer: the preset, then exactly the
+        parameters the master set before the end of initialization, whatever
+        their values (a value equal to the registry default under a preset
+        that changes it, e.g. ``machine_stiffness`` = 0 under ``calibrated``,
+        means that value; a parameter the master did not set keeps the
+        preset's value)."""
         values = self._values if values is None else values
-        overrides = {k: v for k, v in values.items() if k != "preset" and v != registry.DEFAULTS[k]}
+        chosen = self._master_set if master_set is None else set(master_set)
+        overrides = {k: values[k] for k in chosen if k != "preset"}
         return registry.resolve(preset=values["preset"], overrides=overrides)
 
     def initialize_model(self) -> None:

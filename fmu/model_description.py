@@ -3,13 +3,17 @@
 pythonfmu has no unit support and writes no ranges, so the build adds a
 ``UnitDefinitions`` element (SI base-unit exponents), a ``unit`` attribute on
 every Real variable that has one, and ``min``/``max`` from the registry ranges.
-It also checks that every variable carries a description.
+It also checks that every variable carries a description, and declares the
+outputs' dependencies in ``ModelStructure`` as they are (:func:`declare_dependencies`):
+a co-simulation output at a communication point is computed from the state the
+last step left, so it depends on no input of that instant (``dependencies=""``),
+and a master sees no algebraic loop where there is none.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 #: SI base-unit exponents of every unit the FMUs use ("1" is dimensionless).
@@ -50,13 +54,50 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
-def annotate(xml_text: bytes, info: Mapping[str, VariableInfo]) -> bytes:
-    """Return ``xml_text`` with units, unit definitions and ranges added.
+#: Output name -> the inputs it depends on directly (feedthrough); the FMUs have none.
+Feedthrough = Mapping[str, Sequence[str]]
+
+
+def declare_dependencies(root: ET.Element, feedthrough: Feedthrough | None = None) -> None:
+    """Give every ``ModelStructure/Outputs/Unknown`` of the FMI 2.0 ``root`` its
+    ``dependencies``: the (1-based) indices of the inputs named in
+    ``feedthrough`` for it, none by default (an empty list: the output depends
+    on no input of the same instant, FMI 2.0 section 2.2.8).  An unknown output
+    or input name raises :class:`ModelDescriptionError`."""
+    feedthrough = dict(feedthrough or {})
+    variables = root.findall("ModelVariables/ScalarVariable")
+    index = {sv.get("name", ""): i for i, sv in enumerate(variables, 1)}
+    outputs = root.find("ModelStructure/Outputs")
+    unknowns = [] if outputs is None else outputs.findall("Unknown")
+    declared: set[str] = set()
+    for u in unknowns:
+        sv = variables[int(u.get("index", "0")) - 1]
+        name = sv.get("name", "")
+        inputs = list(feedthrough.get(name, ()))
+        for i in inputs:
+            if i not in index or variables[index[i] - 1].get("causality") != "input":
+                raise ModelDescriptionError(f"output '{name}': '{i}' is not an input")
+        u.set("dependencies", " ".join(str(index[i]) for i in inputs))
+        if inputs:
+            u.set("dependenciesKind", " ".join("dependent" for _ in inputs))
+        else:
+            u.attrib.pop("dependenciesKind", None)
+        declared.add(name)
+    unknown = set(feedthrough) - declared
+    if unknown:
+        raise ModelDescriptionError(f"feedthrough names {sorted(unknown)}, which are not outputs")
+
+
+def annotate(xml_text: bytes, info: Mapping[str, VariableInfo], *,
+             feedthrough: Feedthrough | None = None) -> bytes:
+    """Return ``xml_text`` with units, unit definitions, ranges and the
+    outputs' dependencies (:func:`declare_dependencies`) added.
 
     ``info`` must name every variable; a unit not in :data:`BASE_UNITS` or a
     variable without a description raises :class:`ModelDescriptionError`.
     """
     root = ET.fromstring(xml_text)
+    declare_dependencies(root, feedthrough)
     used: set[str] = set()
     variables = root.find("ModelVariables")
     if variables is None:

@@ -143,6 +143,9 @@ class ShellBase:
         self._time = 0.0
         self._refusal: str | None = None
         self._values: dict[str, Any] = {}
+        #: the parameters the master set (by name), in any set call before the end of
+        #: initialization: exactly these are applied over a preset (docs/fmu.md)
+        self._master_set: set[str] = set()
         self._inputs: dict[str, float] = {}
         guard_process_exit(self.resources, self.__class__.__name__, self.BINARY_FOLDER)
 
@@ -324,6 +327,8 @@ class ShellBase:
                 raise Refusal(what if len(refs) == 1 else f"{what} (none of the {len(refs)} values was set)")
             for var, value in accepted:
                 var.setter(value)
+                if var.causality is not None and var.causality.name != "input":
+                    self._master_set.add(var.name)  # a parameter: the master means this value
 
         self._guard(call, body, None)
 
@@ -433,6 +438,7 @@ class ShellBase:
                 "phase": self._phase.value,
                 "time": self._time,
                 "values": dict(self._values),
+                "master_set": sorted(self._master_set),
                 "inputs": dict(self._inputs),
                 "model": self.model_state(),
             }
@@ -471,6 +477,10 @@ class ShellBase:
             values = _same_keys("values", state["values"], self._values)
             for name, value in values.items():
                 _same_kind(name, value, self._values[name])
+            master_set = state.get("master_set", [])
+            if not (isinstance(master_set, list) and all(isinstance(n, str) and n in values
+                                                         for n in master_set)):
+                raise ValueError(f"'master_set' = {master_set!r} is not a list of this FMU's parameters")
             inputs = _same_keys("inputs", state["inputs"], self._inputs)
             for name, value in inputs.items():
                 if isinstance(value, bool) or not isinstance(value, int | float):
@@ -487,6 +497,7 @@ class ShellBase:
             self._phase = phase
             self._time = float(time)
             self._values = dict(values)
+            self._master_set = set(master_set)
             self._inputs = {k: float(v) for k, v in inputs.items()}
 
         return commit

@@ -95,12 +95,14 @@ class Oracle:
         self.phase = "instantiated"
         self.time = 0.0
         self.values: dict[str, Any] = {}
+        self.set_names: set[str] = set()  # the parameters the master set (applied over the preset)
         self.inputs: dict[str, float] = {}
         self.reset()
 
     def reset(self) -> None:
         self.phase = "instantiated"
         self.time = 0.0
+        self.set_names = set()
         if self.which == "gouge":
             self.values = {"n_cells": DEFAULTS["n_cells"], "pressure": DEFAULTS["pressure"],
                            "preset": "table1", "diffusion_form": DEFAULTS["diffusion_form"]}
@@ -114,7 +116,7 @@ class Oracle:
     def parameters_valid(self) -> bool:
         try:
             if self.which == "gouge":
-                overrides = {k: v for k, v in self.values.items() if k != "preset" and v != DEFAULTS[k]}
+                overrides = {k: self.values[k] for k in self.set_names if k != "preset"}
                 resolve(preset=self.values["preset"], overrides=overrides)
             else:
                 resolve_loader({**self.values, "load_velocity": self.inputs["load_velocity"]})
@@ -137,11 +139,12 @@ class Oracle:
 
     def snapshot(self) -> dict[str, Any]:
         return {"phase": self.phase, "time": self.time, "values": dict(self.values),
-                "inputs": dict(self.inputs)}
+                "set_names": set(self.set_names), "inputs": dict(self.inputs)}
 
     def restore(self, snap: dict[str, Any]) -> None:
         self.phase, self.time = snap["phase"], snap["time"]
         self.values, self.inputs = dict(snap["values"]), dict(snap["inputs"])
+        self.set_names = set(snap["set_names"])
 
 
 class Sequence:
@@ -293,6 +296,7 @@ class Sequence:
         self.check(f"set{kind}({name}={value!r})", lambda: setter([vr], [value]), not ok)
         if ok:
             self.oracle.values[name] = value
+            self.oracle.set_names.add(name)
 
     def op_set_two_one_bad(self) -> None:
         """Two values in one call, one of them refused: neither may be set."""
@@ -392,6 +396,7 @@ class Sequence:
             if self.rng.random() < 0.8:
                 self.slave.set({name: value})
                 self.oracle.values[name] = value
+                self.oracle.set_names.add(name)
         names = [n for n, _ in self.OPS]
         weights = [w for _, w in self.OPS]
         for _ in range(n_calls):
