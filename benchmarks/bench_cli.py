@@ -14,12 +14,14 @@ slows everything down, so its times add to more than the wall time): imports,
 the run and numba's loading of its cache in it, and the result folder, with
 ``fields.nc`` and the figures in it.
 
-    python benchmarks/bench_cli.py [--repeats 5] [--report]
+    python benchmarks/bench_cli.py [--repeats 5] [--report] [--baseline DIR]
 
 ``--report`` adds ``stz report --quick`` (the CI report, minutes; the same
-medians).  Prints Markdown tables.  Targets (issue 18): the run under 1.5 s,
-``stz scenarios`` and ``stz --help`` under 0.3 s, ``stz report --quick``
-under 12 s on 2 cores.
+medians).  ``--baseline DIR`` times another copy of the code too (a source
+tree, e.g. ``git archive OLD | tar -x -C DIR``), interleaved run by run with
+this one, and gives the ratios of the medians.  Prints Markdown tables.
+Targets (issue 18): the run under 1.5 s, ``stz scenarios`` and ``stz --help``
+under 0.3 s, ``stz report --quick`` under 12 s on 2 cores.
 """
 
 from __future__ import annotations
@@ -59,23 +61,25 @@ PROFILE_ROWS = {
 }
 
 
-def _env() -> dict[str, str]:
-    path = os.environ.get("PYTHONPATH")
-    return {**os.environ, "PYTHONPATH": str(ROOT) + (os.pathsep + path if path else "")}
+def _env(root: Path = ROOT) -> dict[str, str]:
+    """The environment of a process running the code in ``root`` (first on the path)."""
+    path = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and Path(p) != ROOT]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), *path])}
 
 
 def _command(args: list[str], out: Path | None) -> list[str]:
     return [sys.executable, "-m", "stz_core.cli", *args, *([] if out is None else ["--out", str(out)])]
 
 
-def timed(args: list[str], with_out: bool, work: Path) -> tuple[float, float]:
-    """Wall and CPU time (s) of one fresh process running ``stz args``."""
+def timed(args: list[str], with_out: bool, work: Path, root: Path = ROOT) -> tuple[float, float]:
+    """Wall and CPU time (s) of one fresh process running ``stz args`` from the code in ``root``."""
     out = work / "out" if with_out else None
     if out is not None and out.exists():
         shutil.rmtree(out)
     before = os.times()
     t0 = time.perf_counter()
-    subprocess.run(_command(args, out), check=True, stdout=subprocess.DEVNULL, env=_env(), cwd=work)
+    subprocess.run(_command(args, out), check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=_env(root), cwd=work)
     wall = time.perf_counter() - t0
     after = os.times()
     cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
@@ -89,7 +93,8 @@ def profile_run(work: Path) -> dict[str, float]:
         shutil.rmtree(out)
     cmd = [sys.executable, "-m", "cProfile", "-o", str(stats), "-m", "stz_core.cli", *RUN, "--out", str(out)]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=_env(), cwd=work)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(),
+                   cwd=work)
     rows = {"total (profiled process)": time.perf_counter() - t0}
     st = pstats.Stats(str(stats)).stats  # type: ignore[attr-defined]
     for label, (file, func) in PROFILE_ROWS.items():
@@ -101,20 +106,36 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--report", action="store_true", help="add stz report --quick")
+    ap.add_argument("--baseline", type=Path, default=None, metavar="DIR",
+                    help="a source tree of other code to time side by side")
     a = ap.parse_args()
     commands = {**COMMANDS, **(REPORT if a.report else {})}
+    roots = [ROOT] if a.baseline is None else [a.baseline.resolve(), ROOT]
     with tempfile.TemporaryDirectory(prefix="stz-bench-cli-") as tmp:
         work = Path(tmp)
-        for args, with_out, _ in commands.values():  # warm every cache
-            timed(args, with_out, work)
+        for root in roots:
+            for args, with_out, _ in commands.values():  # warm every cache
+                timed(args, with_out, work, root)
         print(f"load average at start: {os.getloadavg()[0]:.1f} (2 cores)\n")
-        print(f"| command | wall, median of {a.repeats} (s) | CPU (s) | target (s) |")
-        print("|---|---|---|---|")
+        head = f"| command | wall, median of {a.repeats} (s) | CPU (s) | target (s) |"
+        if a.baseline is not None:
+            head = (f"| command | baseline wall (s) | wall, median of {a.repeats} (s) | ratio | "
+                    "baseline CPU (s) | CPU (s) | ratio | target (s) |")
+        print(head)
+        print("|---" * (head.count("|") - 1) + "|")
         for name, (args, with_out, target) in commands.items():
-            samples = [timed(args, with_out, work) for _ in range(a.repeats)]
-            wall = statistics.median(s[0] for s in samples)
-            cpu = statistics.median(s[1] for s in samples)
-            print(f"| `{name}` | {wall:.2f} | {cpu:.2f} | {target:g} |")
+            samples: dict[Path, list[tuple[float, float]]] = {r: [] for r in roots}
+            for _ in range(a.repeats):
+                for root in roots:  # interleaved, so that the load falls on both alike
+                    samples[root].append(timed(args, with_out, work, root))
+            wall = {r: statistics.median(x[0] for x in v) for r, v in samples.items()}
+            cpu = {r: statistics.median(x[1] for x in v) for r, v in samples.items()}
+            if a.baseline is None:
+                print(f"| `{name}` | {wall[ROOT]:.2f} | {cpu[ROOT]:.2f} | {target:g} |")
+            else:
+                b = roots[0]
+                print(f"| `{name}` | {wall[b]:.2f} | {wall[ROOT]:.2f} | {wall[b] / wall[ROOT]:.1f}x | "
+                      f"{cpu[b]:.2f} | {cpu[ROOT]:.2f} | {cpu[b] / cpu[ROOT]:.1f}x | {target:g} |")
         print(f"\nload average at end: {os.getloadavg()[0]:.1f}\n")
         print("Where the short run's time goes (cProfile, one fresh process; cumulative s):\n")
         print("| part | s |")
