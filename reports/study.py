@@ -257,6 +257,18 @@ def strength_points() -> list[Point]:
     return out
 
 
+def strength_finalists(records: Sequence[dict[str, object]], n: int) -> list[Point]:
+    """The best screened point (by the rule) of each (diffusion form, D0), the best
+    ``n`` of those: the 100-cell screen cannot rank across D0 by the band claims
+    (a band of the weaker diffusion is narrower than 10 cells there), so the
+    confirmation covers the diffusion strengths rather than the neighbours of one."""
+    best: dict[tuple[str, float], dict[str, object]] = {}
+    for r in sorted(records, key=lambda r: rank_key(record_point(r), r)):
+        best.setdefault((str(r.get("diffusion")), float(r["D0"])), r)  # type: ignore[arg-type]
+    top = sorted(best.values(), key=lambda r: rank_key(record_point(r), r))[:n]
+    return [record_point(r) for r in top]
+
+
 def eligible(record: Mapping[str, object]) -> bool:
     """Step 0 of the rule as amended for issue 15: every headline claim reproduced."""
     return headline_passed(record) == len(HEADLINE)
@@ -695,8 +707,7 @@ def main(argv: list[str] | None = None) -> int:
         screened = load(strength_path)
         labels = {p.label for p in strength_points()}
         recs = [r for r in screened.values() if r["label"] in labels]
-        top = sorted(recs, key=lambda r: rank_key(record_point(r), r))[:args.finalists]
-        todo = [record_point(r) for r in top]
+        todo = strength_finalists(recs, args.finalists)
         todo += [record_point(screened[lab]) for lab in args.point
                  if lab in screened and lab not in {p.label for p in todo}]
         run_points(todo, full_resolution(), strength_confirm_path, args.workers, True, log)
