@@ -20,13 +20,17 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                       "FMI 3.0 StzGouge3.fmu")
     b.add_argument("--out", type=Path, default=Path("dist"), metavar="DIR",
                    help="output folder (default: dist); other files in it are kept")
+    b.add_argument("--native", action="store_true",
+                   help="build the native FMUs instead (C, no Python inside: StzGouge.fmu, "
+                        "SpringBlockLoader.fmu, StzGouge3.fmu, with their C sources), compiled with the "
+                        "system C compiler 'cc' for this platform")
     b.set_defaults(func=cmd_build)
 
     c = sub.add_parser("cosim", help="co-simulate the gouge FMU on the spring-block loader FMU (fmpy)")
     c.add_argument("--preset", default=None, help="gouge parameter preset")
     c.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="a gouge parameter (repeatable; 'stz params' lists them)")
-    from .loader_params import LOADER_REGISTRY
+    from .shared.loader_params import LOADER_REGISTRY
 
     loader_names = ", ".join(
         f"{p.name} ({p.unit})" for p in LOADER_REGISTRY.values() if p.name != "thickness"
@@ -49,6 +53,19 @@ def cmd_build(args: argparse.Namespace) -> int:
     from stz_core.results import check_writable_folder
 
     check_writable_folder(args.out)
+    if args.native:
+        from stz_core.cli import CLIError
+
+        from .build import build_native_fmus
+        from .native.compile import CompileError, CompilerMissingError
+
+        try:
+            native = build_native_fmus(args.out)
+        except (CompilerMissingError, CompileError) as exc:
+            raise CLIError(str(exc).splitlines()[0]) from None
+        for path in (native.gouge, native.loader, native.gouge3):
+            print(path)
+        return 0
     from .build import build
 
     result = build(args.out)
@@ -63,16 +80,14 @@ def cmd_cosim(args: argparse.Namespace) -> int:
     from stz_core.cli import CLIError
     from stz_core.registry import parse_assignments
 
-    from .cosim import CosimError, cosimulate, write_csv, write_figure
-    from .loader_params import parse_loader_assignments
+    from .hosts.cosim import CosimError, check_size, cosimulate, write_csv, write_figure
+    from .shared.loader_params import parse_loader_assignments
 
     gouge = dict(parse_assignments(args.sets))
     if args.preset is not None:
         gouge["preset"] = args.preset
     loader = parse_loader_assignments(args.loader)
-    for name, value in (("--stop-time", args.stop_time), ("--step", args.step)):
-        if value is not None and not value > 0.0:
-            raise CLIError(f"{name} must be a positive number of seconds, got {value!r}")
+    check_size(args.stop_time, args.step, ("--stop-time", "--step"))  # before the FMUs are built or loaded
     results.check_output(args.out, results.COSIM)
     with tempfile.TemporaryDirectory(prefix="stz_cosim_") as tmp:
         fmu_dir = args.fmu_dir

@@ -9,17 +9,21 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import os
 import platform
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import __version__, results
-from .registry import REGISTRY
-from .run import SERIES, RunResult
+from . import results
+from .registry import DEFAULT_PRESET, REGISTRY
+
+if TYPE_CHECKING:
+    from .run import RunResult
 
 #: Units of the time-series columns (SI).
 SERIES_UNITS = {
@@ -29,14 +33,46 @@ SERIES_UNITS = {
 }
 
 
-def write_json(path: Path, data: object) -> None:
-    """Write JSON through a uniquely named temporary file and rename (atomic on
-    POSIX, safe for concurrent writers of the same path)."""
+def finite_or_none(data: object) -> object:
+    """A copy of ``data`` (nested dicts, lists, tuples, numpy scalars and arrays)
+    with every non-finite number (NaN, +-Infinity) replaced by None.
+
+    Strict JSON has no NaN or Infinity: Python's ``json`` writes them as bare
+    ``NaN``/``Infinity``, which ``JSON.parse`` and other strict readers refuse.  A
+    value that is undefined (e.g. ``recurrence_strain`` of a run with fewer than
+    two stick-slip events) is therefore written as ``null``."""
+    if isinstance(data, bool) or data is None or isinstance(data, str | int):
+        return data
+    if isinstance(data, float | np.floating):
+        return float(data) if math.isfinite(data) else None
+    if isinstance(data, np.integer):
+        return int(data)
+    if isinstance(data, np.ndarray):
+        return finite_or_none(data.tolist())
+    if isinstance(data, Mapping):
+        return {k: finite_or_none(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [finite_or_none(v) for v in data]
+    return data
+
+
+def json_text(data: object, *, indent: int | None = 2) -> str:
+    """``data`` as strict JSON text (no NaN or Infinity: they become ``null``, see
+    :func:`finite_or_none`); ``indent=None`` gives one line (for JSON-lines files).
+    Every JSON file the project writes goes through this function."""
+    return json.dumps(finite_or_none(data), indent=indent, allow_nan=False)
+
+
+def write_json(path: Path, data: object, *, indent: int | None = 2) -> None:
+    """Write ``data`` as strict JSON (:func:`json_text`) through a uniquely named
+    temporary file and rename (atomic on POSIX, safe for concurrent writers of
+    the same path)."""
     path = Path(path)
+    text = json_text(data, indent=indent) + "\n"
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w") as f:
-            f.write(json.dumps(data, indent=2, sort_keys=False, allow_nan=True) + "\n")
+            f.write(text)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -58,11 +94,20 @@ def parameter_record(params: Mapping[str, object]) -> dict[str, dict[str, object
     return {k: {"value": params[k], "unit": REGISTRY[k].unit} for k in REGISTRY}
 
 
+def preset_name(preset: str | None) -> str:
+    """The name of the preset a run used: ``preset``, or the registry's default
+    preset when none was given (a record never says ``null`` for "the default")."""
+    return DEFAULT_PRESET if preset is None else preset
+
+
 def summary(result: RunResult, *, scenario: str | None, preset: str | None) -> dict[str, object]:
-    """The run's summary record: parameters, versions, timings, diagnostics."""
+    """The run's summary record: parameters, versions, timings, diagnostics.
+    ``preset`` None (the default preset) is recorded by its name."""
+    from . import __version__
+
     return {
         "scenario": scenario,
-        "preset": preset,
+        "preset": preset_name(preset),
         "code_version": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
@@ -99,6 +144,7 @@ def write_run(
     for what it may replace)."""
     from .netcdf import write_netcdf
     from .plotting import run_figures
+    from .run import SERIES
 
     with results.result_folder(Path(out_dir), results.RUN) as tmp:
         cols = list(SERIES)
@@ -115,16 +161,27 @@ def write_run(
         write_netcdf(result, tmp / results.RUN_NETCDF, scenario=scenario, preset=preset)
         write_json(tmp / results.RUN_SUMMARY, summary(result, scenario=scenario, preset=preset))
         if figures:
-            title = scenario or "custom run"
-            run_figures(
-                tmp, result.series, result.y, result.chi, float(result.params["thickness"]),
-                title, figure_formats,
-            )
+            run_figures(tmp, result, scenario=scenario, preset=preset, formats=figure_formats)
     return Path(out_dir)
 
 
 #: Columns of steady.csv.
-STEADY_COLUMNS = ("case", "strain_rate", "chi", "mu")
+STEADY_COLUMNS = ("case", "strain_rate", "chi", "mu", "status")
+#: ``status`` of a row of steady.csv: a steady state, or a rate at which the
+#: case has none (``chi`` and ``mu`` are then empty).
+STEADY_FOUND, STEADY_NONE = "steady", "no-steady-state"
+
+
+def _steady_table(
+    rows: Sequence[Mapping[str, object]], missing: Sequence[tuple[str, float]]
+) -> list[list[object]]:
+    """The rows of steady.csv: the states and the missing (case, rate) pairs,
+    each case's rows in the order of the rates (a stable sort keeps the roots
+    of one rate in the order given)."""
+    table = [[r["case"], r["strain_rate"], r["chi"], r["mu"], STEADY_FOUND] for r in rows]
+    table += [[case, float(rate), "", "", STEADY_NONE] for case, rate in missing]
+    cases = list(dict.fromkeys(str(t[0]) for t in table))
+    return sorted(table, key=lambda t: (cases.index(str(t[0])), float(t[1])))  # type: ignore[arg-type]
 
 
 def write_steady(
@@ -132,25 +189,42 @@ def write_steady(
     out_dir: Path,
     title: str,
     *,
+    missing: Sequence[tuple[str, float]] = (),
     figure_formats: Sequence[str] = ("png",),
     keep_existing: bool = False,
 ) -> Path:
     """Write the steady-state folder ``out_dir``: steady.csv and its figure.
+    ``rows`` are the steady states (:func:`stz_core.steady.as_rows`), ``missing``
+    the (case, rate) pairs without one (:func:`stz_core.steady.missing_states`):
+    each gets a row of status :data:`STEADY_NONE` and a mark in the figure.
     With ``keep_existing`` a finished steady folder already there is kept (an
     identical request wrote it)."""
     from .plotting import steady_figure
 
     with results.result_folder(Path(out_dir), results.STEADY, keep_existing=keep_existing) as tmp:
-        write_csv(tmp / results.STEADY_TABLE, STEADY_COLUMNS, [[r[c] for c in STEADY_COLUMNS] for r in rows])
+        write_csv(tmp / results.STEADY_TABLE, STEADY_COLUMNS, _steady_table(rows, missing))
         for fmt in figure_formats:
-            steady_figure(tmp / f"{results.STEADY_FIGURE}.{fmt}", rows, title)
+            marks = {"missing": missing} if missing else {}  # figures without marks: the older call
+            steady_figure(tmp / f"{results.STEADY_FIGURE}.{fmt}", rows, title, **marks)
     return Path(out_dir)
 
 
-def read_steady(out_dir: Path) -> list[dict[str, object]]:
-    """The rows of a steady folder's steady.csv (floats exactly as written)."""
+def _steady_rows(out_dir: Path) -> list[dict[str, str]]:
     with open(Path(out_dir) / results.STEADY_TABLE, newline="") as f:
-        return [
-            {"case": r["case"], **{c: float(r[c]) for c in STEADY_COLUMNS[1:]}}
-            for r in csv.DictReader(f)
-        ]
+        return list(csv.DictReader(f))
+
+
+def read_steady(out_dir: Path) -> list[dict[str, object]]:
+    """The steady states of a steady folder's steady.csv (floats exactly as
+    written; rows without a steady state are left out, see :func:`read_missing`)."""
+    return [
+        {"case": r["case"], **{c: float(r[c]) for c in ("strain_rate", "chi", "mu")}}
+        for r in _steady_rows(out_dir)
+        if r.get("status", STEADY_FOUND) == STEADY_FOUND
+    ]
+
+
+def read_missing(out_dir: Path) -> list[tuple[str, float]]:
+    """The (case, rate) pairs of a steady folder's steady.csv without a steady state."""
+    return [(r["case"], float(r["strain_rate"])) for r in _steady_rows(out_dir)
+            if r.get("status") == STEADY_NONE]

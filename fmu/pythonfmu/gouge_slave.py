@@ -1,0 +1,16 @@
+"""``StzGouge``: the gouge layer as an FMI 2.0 co-simulation slave (pythonfmu).
+
+The model is :class:`fmu.pythonfmu.gouge_model.GougeModel` (shared with the FMI 3.0
+slave :mod:`fmu.pythonfmu.gouge_slave3`); the FMI side is :class:`fmu.pythonfmu.shell.FmuShell`.
+"""
+
+from __future__ import annotations
+
+from .gouge_model import INPUTS, NOT_VARIABLES, OUTPUTS, GougeModel, fmu_parameters
+from .shell import FmuShell
+
+__all__ = ["INPUTS", "NOT_VARIABLES", "OUTPUTS", "StzGouge", "fmu_parameters"]
+
+
+class StzGouge(GougeModel, FmuShell):
+    """Sheared granular gouge layer (Kothari-Elbanna STZ model), FMI 2.0 co-simulation slave."""
