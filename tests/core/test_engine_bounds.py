@@ -224,8 +224,8 @@ def test_fmu_do_step_that_stops_making_progress_is_discarded_not_hung(tmp_path):
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard
 
-    from fmu import host
     from fmu.build import build
+    from fmu.hosts import host
 
     built = build(tmp_path / "build")
     s = host.load(built.gouge, "gouge", {"n_cells": 30, "R0": 1e6, "eps0": 100.0})

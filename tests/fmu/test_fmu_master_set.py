@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from fmu import host, host3
+from fmu.hosts import host, host3
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS, PRESETS, resolve
 

@@ -13,8 +13,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu.fmi3_description import declare_dependencies3
-from fmu.model_description import ModelDescriptionError, declare_dependencies
+from fmu.shared.fmi3_description import declare_dependencies3
+from fmu.shared.model_description import ModelDescriptionError, declare_dependencies
 
 FMUS = ("gouge", "gouge3", "loader")
 
