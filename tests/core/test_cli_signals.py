@@ -23,7 +23,8 @@ def test_a_reader_that_closes_the_pipe_gets_no_traceback(tmp_path, args):
     proc = subprocess.Popen([sys.executable, "-m", "stz_core.cli", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, cwd=tmp_path, env=ENV)
     proc.stdout.close()
-    err = proc.stderr.read().decode()
+    with proc.stderr:
+        err = proc.stderr.read().decode()
     proc.wait(timeout=60)
     assert err == "", err
     assert proc.returncode == 1
