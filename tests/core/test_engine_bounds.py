@@ -180,16 +180,16 @@ def test_signals_end_a_long_compiled_run_promptly(tmp_path, sig, code):
         assert proc.poll() is None
         t0 = time.perf_counter()
         proc.send_signal(sig)
-        proc.wait(timeout=10)
+        err = proc.communicate(timeout=10)[1]  # reads and closes both pipes
         elapsed = time.perf_counter() - t0
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.wait()
+            proc.communicate()
     assert proc.returncode == code
     assert elapsed < 5.0
     assert not out.exists()
-    assert "Traceback" not in proc.stderr.read()
+    assert "Traceback" not in err
 
 
 def test_progress_is_called_often_on_a_crawling_run_and_cancels_it():
