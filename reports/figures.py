@@ -327,6 +327,22 @@ def window_start(params: dict, n_samples: int, window: float) -> int:
     return max(0, n_samples - 1 - steps)
 
 
+#: Smallest ranges of the stick-slip figure's stress (MPa) and chi axes, so that a
+#: flat series is drawn flat rather than magnified to its last printed digit.
+STICK_SLIP_MIN_SPAN = {"stress": 1.0, "chi": 0.01}
+
+
+def _min_span(ax, values: np.ndarray, span: float) -> None:
+    """Limits of ``ax``'s y axis: the data's range, widened about its middle to ``span``."""
+    lo, hi = float(np.min(values)), float(np.max(values))
+    if hi - lo < span:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * span, mid + 0.5 * span
+    pad = 0.05 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
+    ax.ticklabel_format(axis="y", useOffset=False)
+
+
 def band_cell(chi: np.ndarray) -> int:
     """The band's cell: the most disordered one at the end of the run.  The
     profile is symmetric about the centre up to rounding, so mirror cells are
@@ -362,6 +378,8 @@ def stick_slip(ev: Evidence, folder: Path) -> FigureInfo:
         twin.plot(ew, cw, color="#e6550d", lw=0.8)
         twin.set_ylabel(f"chi at |y| = {abs(r.y[centre]) * 100:.2f} cm (band)", color="#e6550d")
         twin.grid(False)
+        _min_span(ax, sw, STICK_SLIP_MIN_SPAN["stress"])
+        _min_span(twin, cw, STICK_SLIP_MIN_SPAN["chi"])
         ax.set_xlabel("imposed shear strain")
         nan = float("nan")
         rows += [[name, "series", a, b, c, nan, nan] for a, b, c in zip(ew, sw, cw, strict=True)]
