@@ -7,20 +7,20 @@ checked by the core against the registry's ranges only, so whatever the
 registry allows (for example a negative strain rate) the FMU accepts.
 
 The FMI side (variables, state machine, refusals, clock, state format) is
-:class:`fmu.shell_base.ShellBase`; this module holds only the model, and
-imports neither pythonfmu nor pythonfmu3.  :class:`fmu.gouge_slave.StzGouge`
-(FMI 2.0) and :class:`fmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
+:class:`fmu.pythonfmu.shell_base.ShellBase`; this module holds only the model, and
+imports neither pythonfmu nor pythonfmu3.  :class:`fmu.pythonfmu.gouge_slave.StzGouge`
+(FMI 2.0) and :class:`fmu.pythonfmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
 
-from . import _core
-from .clock import default_experiment
+from ..shared import _core
+from ..shared.clock import default_experiment
 from .shell_base import Refusal
 
 registry = _core.registry
@@ -58,7 +58,7 @@ def fmu_parameters() -> list[Any]:
 
 class GougeModel:
     """Sheared granular gouge layer (Kothari-Elbanna STZ model): the model part of
-    a slave; mixed in before a shell (:class:`fmu.shell_base.ShellBase` binding)."""
+    a slave; mixed in before a shell (:class:`fmu.pythonfmu.shell_base.ShellBase` binding)."""
 
     author = "stz-gouge developers"
     description = (
@@ -76,7 +76,7 @@ class GougeModel:
         self._out = self._layer.outputs()
         self.add_string_parameter(
             "preset",
-            "named parameter set applied under the parameters set to non-default values; one of "
+            "named parameter set; the parameters the master sets are applied over it; one of "
             + ", ".join(sorted(registry.PRESETS)),
             registry.DEFAULT_PRESET,
         )
@@ -89,12 +89,17 @@ class GougeModel:
             self.add_output(name, text, (lambda n=name: getattr(self._out, n)))
 
     # ----------------------------------------------------------------- model
-    def resolved_parameters(self, values: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """The parameter set of the layer: the preset, then every parameter
-        whose value differs from its registry default (a master that writes
-        all start values therefore does not undo the preset)."""
+    def resolved_parameters(self, values: Mapping[str, Any] | None = None,
+                            master_set: Iterable[str] | None = None) -> dict[str, Any]:
+        """The parameter set of the layer: the preset, then exactly the
+        parameters the master set before the end of initialization, whatever
+        their values (a value equal to the registry default under a preset
+        that changes it, e.g. ``machine_stiffness`` = 0 under ``calibrated``,
+        means that value; a parameter the master did not set keeps the
+        preset's value)."""
         values = self._values if values is None else values
-        overrides = {k: v for k, v in values.items() if k != "preset" and v != registry.DEFAULTS[k]}
+        chosen = self._master_set if master_set is None else set(master_set)
+        overrides = {k: values[k] for k in chosen if k != "preset"}
         return registry.resolve(preset=values["preset"], overrides=overrides)
 
     def initialize_model(self) -> None:
