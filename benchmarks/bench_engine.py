@@ -10,6 +10,7 @@ Usage:
   python benchmarks/bench_engine.py sensitivity [--preset P] [--run NAME ...]
   python benchmarks/bench_engine.py versus --baseline DIR [--repeats K]
   python benchmarks/bench_engine.py signals [--repeats K]
+  python benchmarks/bench_engine.py stepping [--repeats K] [--baseline DIR]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
 r10-frictional-unvibrated, preset calibrated on a rigid machine
 (machine_stiffness 0), 200 cells, init_amplitude 0.1, strain 7 (about 25
@@ -341,6 +342,63 @@ def signals(repeats: int) -> None:
     print()
 
 
+#: What :func:`stepping` times in one process (a checkout first on the path): the one-shot run
+#: of 0.03 s at 100/s (300 outputs) against 300 ``GougeLayer.advance(1e-4, 100, 0)``, interleaved.
+_STEPPING = r"""
+import json, statistics, sys, time
+from stz_core.layer import GougeLayer
+from stz_core.registry import resolve
+from stz_core.run import run
+out = {}
+for n in (100, 200):
+    p = resolve(overrides={"n_cells": n, "strain_rate": 100.0, "rho": 0.0, "strain_end": 3.0,
+                           "output_interval": 0.01})
+    run(p)
+    GougeLayer(p).advance(1e-4, 100.0, 0.0)
+    once, stepped = [], []
+    for _ in range(int(sys.argv[1])):
+        t0 = time.perf_counter(); r = run(p); once.append(time.perf_counter() - t0)
+        layer = GougeLayer(p)
+        t0 = time.perf_counter()
+        for _ in range(300):
+            layer.advance(1e-4, 100.0, 0.0)
+        stepped.append(time.perf_counter() - t0)
+    out[n] = {"once": statistics.median(once), "stepped": statistics.median(stepped),
+              "ratio": statistics.median([b / a for a, b in zip(once, stepped)]),
+              "steps": [r.counters.nsteps, layer.counters.nsteps],
+              "jacobians": [r.counters.njev, layer.counters.njev]}
+print(json.dumps(out))
+"""
+
+
+def stepping(repeats: int, baseline: str | None) -> None:
+    """Stepping from outside against one run (issue 17's target): 300 advances of 1e-4 s at
+    100/s against the one-shot run of the same 0.03 s, at 100 and 200 cells; with
+    ``baseline``, the same in another checkout (alternating processes)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent.parent)
+    roots = [("this", here)] + ([("baseline", baseline)] if baseline else [])
+    res = {}
+    for label, root in roots:
+        out = subprocess.run([sys.executable, "-c", _STEPPING, str(repeats)], capture_output=True, text=True,
+                             check=True, cwd=root, env={**os.environ, "PYTHONPATH": root})
+        res[label] = json.loads(out.stdout.strip().splitlines()[-1])
+    print(f"### Stepping against one run (medians of {repeats}, interleaved in one process)\n")
+    print("| code | n_cells | one-shot (ms) | 300 advances (ms) | stepped / one-shot | steps (run, stepped) "
+          "| Jacobians (run, stepped) |")
+    print("|---|---|---|---|---|---|---|")
+    for label, r in res.items():
+        for n, v in r.items():
+            print(f"| {label} | {n} | {1e3 * v['once']:.1f} | {1e3 * v['stepped']:.1f} | {v['ratio']:.2f} "
+                  f"| {v['steps'][0]}, {v['steps'][1]} | {v['jacobians'][0]}, {v['jacobians'][1]} |")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -363,6 +421,9 @@ def main() -> None:
     v.add_argument("--repeats", type=int, default=5)
     sg = sub.add_parser("signals")
     sg.add_argument("--repeats", type=int, default=5)
+    st = sub.add_parser("stepping")
+    st.add_argument("--repeats", type=int, default=9)
+    st.add_argument("--baseline", default=None, help="another checkout to time the same way")
     d = sub.add_parser("calls")
     d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
@@ -373,6 +434,8 @@ def main() -> None:
         scan(pairs)  # type: ignore[arg-type]
     elif args.what == "calls":
         calls(args.n_cells)
+    elif args.what == "stepping":
+        stepping(args.repeats, args.baseline)
     elif args.what == "signals":
         signals(args.repeats)
     elif args.what == "versus":

@@ -35,8 +35,8 @@ F_T, F_H, F_TOLD, F_TBOUND, F_RTOL, F_ATOL, F_NEWTON_TOL = range(7)
 F_G0, F_GS, F_TG, F_R0, F_RS = range(7, 12)
 N_F = 12
 # integer state iv
-I_ORDER, I_NEQ, I_LU, I_STATUS, I_NFEV, I_NJEV, I_NLU, I_NSTEPS, I_KEVAL, I_JAC_STALE = range(10)
-N_I = 10
+I_ORDER, I_NEQ, I_LU, I_STATUS, I_NFEV, I_NJEV, I_NLU, I_NSTEPS, I_KEVAL, I_JAC_STALE, I_EVAL_STOP = range(11)
+N_I = 11
 # status values (NOT_FINITE: the right-hand side at the start, and so the first step, is not finite)
 RUNNING, FINISHED, TOO_SMALL_STEP, NOT_FINITE = 0, 1, -1, -2
 
@@ -389,4 +389,6 @@ def steps(c, D, fs, iv, jac, w, g, lu, ipiv, alpha, gamma, error_const, t_eval, 
             _dense(D, iv[I_ORDER], t_new, fs[F_H], t_eval[k_e], samples[k_e])
             k_e += 1
         iv[I_KEVAL] = k_e
+        if iv[I_EVAL_STOP] == 1 and k_e >= t_eval.size:
+            iv[I_STATUS] = FINISHED  # every requested time passed (the stepper's mode, no t_bound)
     return taken

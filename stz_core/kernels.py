@@ -556,3 +556,21 @@ def outputs(xs: np.ndarray, strain_rate: np.ndarray, rho: np.ndarray, c: np.ndar
         local_rates(xs[k], derived(c, strain_rate[k], rho[k]), gpl[k], src, w, False)
         loc[k] = localization_fraction(y, gpl[k], window, thickness)
         bw[k] = band_width(y, gpl[k])
+
+
+@njit
+def layer_outputs(x: np.ndarray, strain_rate: float, rho: float, c: np.ndarray, y: np.ndarray, window: float,
+                  thickness: float, gpl: np.ndarray, w: np.ndarray):
+    """The outputs of one state (GougeLayer.outputs): plastic rates into ``gpl`` and
+    (localization fraction, band width, chi max, chi mean, mean plastic rate); ``w`` is
+    (4, N) scratch (its last row for the unused chidot part)."""
+    n = y.size
+    local_rates(x, derived(c, strain_rate, rho), gpl, w[3], w[:3], False)
+    cmax = x[0]
+    csum = 0.0
+    gsum = 0.0
+    for i in range(n):
+        cmax = max(cmax, x[i])
+        csum += x[i]
+        gsum += gpl[i]
+    return (localization_fraction(y, gpl, window, thickness), band_width(y, gpl), cmax, csum / n, gsum / n)

@@ -45,6 +45,11 @@ class LayerState:
     next_step: float | None
     strain_rate: float = 0.0
     rho: float = 0.0
+    #: The compiled integrator's history (differences, order, step size, Jacobian and
+    #: factors) when the layer would continue it at its next ``advance`` under the same
+    #: inputs (:meth:`GougeLayer.advance`); None otherwise.  Restoring a state with it
+    #: continues bit for bit; without it the next advance restarts the integrator.
+    history: Mapping[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def y(self) -> np.ndarray:
@@ -53,24 +58,32 @@ class LayerState:
 
     def to_dict(self) -> dict[str, object]:
         """JSON-friendly form (floats round-trip exactly through repr)."""
-        return {
+        d: dict[str, object] = {
             "time": self.time,
             "x": [float(v) for v in self.x],
             "next_step": self.next_step,
             "strain_rate": self.strain_rate,
             "rho": self.rho,
         }
+        if self.history is not None:
+            d["history"] = {k: np.asarray(v).tolist() for k, v in self.history.items()}
+        return d
 
     @classmethod
     def from_dict(cls, d: Mapping[str, object]) -> LayerState:
         """Inverse of :meth:`to_dict` (also reads the former key ``y``)."""
         ns = d.get("next_step")
+        h = d.get("history")
+        history = None
+        if isinstance(h, Mapping):
+            history = {k: np.array(v, dtype=np.int64 if k in ("iv", "ipiv") else float) for k, v in h.items()}
         return cls(
             float(d["time"]),  # type: ignore[arg-type]
             np.array(d["x"] if "x" in d else d["y"], dtype=float),
             None if ns is None else float(ns),  # type: ignore[arg-type]
             float(d.get("strain_rate", 0.0)),  # type: ignore[arg-type]
             float(d.get("rho", 0.0)),  # type: ignore[arg-type]
+            history,
         )
 
 
@@ -127,8 +140,18 @@ class GougeLayer:
         self.atol = float(p["atol"])
         self.window = float(p["band_window"])
         self.integrator = make_integrator(str(p["engine"]), self.model, self.rtol, self.atol)
+        self._pressure = float(p["pressure"])
+        self._c = getattr(self.integrator, "c", None)  # the kernels' constants (compiled engine)
+        self._ow = np.empty((4, self.n))  # scratch of kernels.layer_outputs
         self.counters = WorkCounters()
         self._state = LayerState(0.0, mdl.initial_state(self.model, p), None, 0.0, 0.0)
+        #: Whether the integrator holds the history of the last ``advance`` (compiled engine):
+        #: the next advance under the same inputs continues it.
+        self._continues = False
+        #: The inputs the continued integration holds.
+        self._held: LinearInputs | None = None
+        #: The last inputs that passed validation (advance skips checking them again).
+        self._validated: tuple[float, float] | None = None
 
     @property
     def engine(self) -> str:
@@ -148,7 +171,8 @@ class GougeLayer:
     def get_state(self) -> LayerState:
         """A copy of the full state (restoring it continues identically)."""
         s = self._state
-        return LayerState(s.time, s.x.copy(), s.next_step, s.strain_rate, s.rho)
+        history = self.integrator.history() if self._continues else None  # type: ignore[attr-defined]
+        return LayerState(s.time, s.x.copy(), s.next_step, s.strain_rate, s.rho, history)
 
     def set_state(self, state: LayerState) -> None:
         """Restore a state taken by :meth:`get_state` from a layer of the same grid."""
@@ -160,6 +184,12 @@ class GougeLayer:
             float(state.time), np.array(state.x, dtype=float), state.next_step,
             float(state.strain_rate), float(state.rho),
         )
+        # continue the integrator's history only if the state carries one that fits, else restart
+        self._continues = bool(
+            state.history is not None and hasattr(self.integrator, "restore_history")
+            and self.integrator.restore_history(dict(state.history))  # type: ignore[attr-defined]
+        )
+        self._held = LinearInputs.constant(float(state.strain_rate), float(state.rho))
 
     @property
     def time(self) -> float:
@@ -178,14 +208,28 @@ class GougeLayer:
         on_step: OnStep | None = None,
         max_steps: int | None = None,
         record: bool = False,
+        through: bool = False,
     ) -> Solution:
         """Integrate from ``t0`` to ``t1`` (see :class:`stz_core.integrators.Integrator`),
         adding the work to :attr:`counters`.  A :class:`SolverError` names the parameters
-        that differ from the registry's defaults."""
+        that differ from the registry's defaults.
+
+        ``through`` is the stepping of :meth:`advance` (from t0 = 0 under constant
+        inputs): with the compiled engine the integrator then steps through the end time
+        as through an output of a run, and continues the steps of the previous ``through``
+        integration if ``inputs`` are the ones it held and nothing came between."""
+        continues, self._continues = self._continues, False
+        it = self.integrator
         try:
-            sol = self.integrator.integrate(x0, t0, t1, inputs, first_step, t_eval, on_step, max_steps,
-                                            record)
-        except SolverError as exc:
+            if through and hasattr(it, "stepper"):
+                if continues and inputs == self._held:
+                    sol = it.resume(t1, max_steps)  # type: ignore[attr-defined]
+                else:
+                    sol = it.stepper(x0, t1, inputs, first_step, max_steps)  # type: ignore[attr-defined]
+                self._continues, self._held = True, inputs
+            else:
+                sol = it.integrate(x0, t0, t1, inputs, first_step, t_eval, on_step, max_steps, record)
+        except SolverError as exc:  # the layer's state is unchanged; the next advance starts afresh
             raise type(exc)(f"{exc} ({describe(self.params)})") from None
         self.counters.add(sol.counters)
         return sol
@@ -200,13 +244,23 @@ class GougeLayer:
         """
         if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
             raise ParameterError(f"step size dt = {dt!r} must be a positive finite number")
-        g = check_input("strain_rate", strain_rate)
-        r = check_input("rho", rho)
         s = self._state
-        # Constant inputs make the system autonomous: integrate on [0, dt] so
-        # that steps far below the resolution of the absolute time still work.
+        ok = self._validated
+        if type(strain_rate) is float and type(rho) is float and ok is not None \
+                and strain_rate == ok[0] and rho == ok[1]:
+            g, r = ok  # the inputs of the step before, validated then
+        else:
+            g = check_input("strain_rate", strain_rate)
+            r = check_input("rho", rho)
+            self._validated = (g, r)
+        budget = step_budget(abs(g) * float(dt))
+        # Constant inputs make the system autonomous: the step is integrated from time 0,
+        # so that steps far below the resolution of the absolute time still work.
+        # with the compiled engine the layer steps through communication points as a run steps
+        # through its outputs, continuing the integrator's steps (order, step size, Jacobian)
+        # while the inputs stay those of the step before, else starting afresh from the state
         sol = self.integrate(s.x, 0.0, float(dt), LinearInputs.constant(g, r), s.next_step,
-                             max_steps=step_budget(abs(g) * float(dt)))
+                             max_steps=budget, through=True)
         self._state = LayerState(s.time + float(dt), sol.x, sol.next_step, g, r)
         return self.outputs()
 
@@ -217,22 +271,33 @@ class GougeLayer:
         n = self.n
         chi = x[:n]
         mu = float(x[n])
-        gpl = mdl.plastic_rates(self.model, x, strain_rate, rho)[0]
         L = self.grid.thickness
         y = self.grid.y
+        if self.engine == "compiled":  # the compiled twins (kernels.layer_outputs)
+            from . import kernels
+
+            gpl = np.empty(n)
+            loc, bw, chi_max, chi_mean, gmean = kernels.layer_outputs(
+                np.ascontiguousarray(x, dtype=float), float(strain_rate), float(rho), self._c, y, self.window,
+                L, gpl, self._ow)
+        else:
+            gpl = mdl.plastic_rates(self.model, x, strain_rate, rho)[0]
+            loc = diagnostics.localization_fraction(y, gpl, self.window, L)
+            bw = diagnostics.band_width(y, gpl)
+            chi_max, chi_mean, gmean = float(chi.max()), float(chi.mean()), float(gpl.mean())
         return LayerOutputs(
             time=float(t),
             strain=float(x[n + 2]),
-            shear_stress=mu * float(self.params["pressure"]),
+            shear_stress=mu * self._pressure,
             mu=mu,
             slip=L * float(x[n + 1]),
-            localization_fraction=diagnostics.localization_fraction(y, gpl, self.window, L),
-            band_width=diagnostics.band_width(y, gpl),
-            chi_max=float(chi.max()),
-            chi_mean=float(chi.mean()),
-            mean_plastic_strain_rate=float(gpl.mean()),
+            localization_fraction=loc,
+            band_width=bw,
+            chi_max=chi_max,
+            chi_mean=chi_mean,
+            mean_plastic_strain_rate=gmean,
             chi=chi.copy(),
-            plastic_strain_rate=gpl.copy(),
+            plastic_strain_rate=gpl,
         )
 
     def outputs(self) -> LayerOutputs:

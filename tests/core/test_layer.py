@@ -4,6 +4,8 @@ tests run with both engines."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -218,3 +220,62 @@ def test_set_state_refuses_a_foreign_grid():
     a, b = _layer(), _layer(n_cells=41)
     with pytest.raises(ValueError, match="entries"):
         b.set_state(a.get_state())
+
+
+@pytest.mark.parametrize("n_cells", [40, 100])
+def test_stepping_under_held_inputs_takes_the_steps_of_one_run(n_cells):
+    """300 advances of 1e-4 s at 100/s (compiled engine) continue the integrator across
+    the communication points: the same steps as the one-shot run of the same 0.03 s (its
+    outputs at the same points), and the same stress to the solver's tolerance."""
+    p = resolve(overrides={"n_cells": n_cells, "strain_rate": 100.0, "rho": 0.0, "strain_end": 3.0,
+                           "output_interval": 0.01})
+    once = run(p)
+    layer = GougeLayer(p, resolved=True)
+    stress = [layer.advance(1e-4, 100.0, 0.0).shear_stress for _ in range(300)]
+    assert abs(layer.counters.nsteps - once.counters.nsteps) <= 1
+    assert layer.counters.njev == once.counters.njev
+    d = np.abs(np.array(stress) - once["shear_stress"][1:]) / float(p["pressure"])
+    assert d.max() < float(p["rtol"])
+
+
+def test_a_change_of_input_restarts_and_agrees_with_a_run_of_the_schedule():
+    """The input changes at a point (rate 100 -> 50 /s): the stepper starts afresh there;
+    the stress agrees with one run through the same schedule within the tolerance."""
+    from stz_core.loading import LoadingHistory, Schedule
+
+    p = resolve(overrides={**SMALL, "B": 0.37, "rho": 0.0, "strain_end": 1.5, "output_interval": 0.05})
+    layer = GougeLayer(p)
+    out = [layer.advance(5e-4, 100.0, 0.0) for _ in range(10)]
+    out += [layer.advance(5e-4, 50.0, 0.0) for _ in range(10)]
+    loading = LoadingHistory(Schedule((0.0, 5e-3, 5e-3, 1.0), (100.0, 100.0, 50.0, 50.0)),
+                             Schedule.constant(0.0))
+    ref = run({**p, "strain_end": 0.75, "output_interval": 0.025}, loading)
+    got = np.array([o.shear_stress for o in out])
+    times = np.array([o.time for o in out])
+    idx = [int(np.argmin(np.abs(ref["time"] - t))) for t in times]
+    assert np.allclose(ref["time"][idx], times, rtol=1e-9, atol=0.0)
+    assert np.max(np.abs(got - ref["shear_stress"][idx])) / float(p["pressure"]) < 1e-6
+
+
+def test_restoring_a_state_continues_the_integrators_history_exactly():
+    """A state taken while the stepper continues its history carries that history: restored
+    (also through JSON, into a fresh layer) the layer takes the same steps to the last bit;
+    a state without it restarts and agrees within the tolerance."""
+    layer = _layer(B=0.37)
+    for _ in range(7):
+        layer.advance(1e-4, 100.0, 0.0)
+    saved = layer.get_state()
+    assert saved.history is not None
+    first = [layer.advance(1e-4, 100.0, 0.0) for _ in range(20)]
+    layer.set_state(saved)
+    second = [layer.advance(1e-4, 100.0, 0.0) for _ in range(20)]
+    fresh = _layer(B=0.37)
+    fresh.set_state(LayerState.from_dict(json.loads(json.dumps(saved.to_dict()))))
+    third = [fresh.advance(1e-4, 100.0, 0.0) for _ in range(20)]
+    for a, b, c in zip(first, second, third, strict=True):
+        assert a.shear_stress == b.shear_stress == c.shear_stress
+        assert np.array_equal(a.chi, b.chi) and np.array_equal(a.chi, c.chi)
+    bare = _layer(B=0.37)
+    bare.set_state(LayerState(saved.time, saved.x, saved.next_step, saved.strain_rate, saved.rho))
+    fourth = [bare.advance(1e-4, 100.0, 0.0) for _ in range(20)]
+    assert abs(fourth[-1].shear_stress - first[-1].shear_stress) / 40e6 < 1e-7
