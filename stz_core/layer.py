@@ -143,6 +143,7 @@ class GougeLayer:
         self._pressure = float(p["pressure"])
         self._c = getattr(self.integrator, "c", None)  # the kernels' constants (compiled engine)
         self._ow = np.empty((4, self.n))  # scratch of kernels.layer_outputs
+        self._y = self.grid.y  # cell centres (a computed property of the grid)
         self.counters = WorkCounters()
         self._state = LayerState(0.0, mdl.initial_state(self.model, p), None, 0.0, 0.0)
         #: Whether the integrator holds the history of the last ``advance`` (compiled engine):
@@ -272,7 +273,7 @@ class GougeLayer:
         chi = x[:n]
         mu = float(x[n])
         L = self.grid.thickness
-        y = self.grid.y
+        y = self._y
         if self.engine == "compiled":  # the compiled twins (kernels.layer_outputs)
             from . import kernels
 
