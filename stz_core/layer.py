@@ -188,7 +188,8 @@ class GougeLayer:
         # continue the integrator's history only if the state carries one that fits, else restart
         self._continues = bool(
             state.history is not None and hasattr(self.integrator, "restore_history")
-            and self.integrator.restore_history(dict(state.history))  # type: ignore[attr-defined]
+            and self.integrator.restore_history(  # type: ignore[attr-defined]
+                dict(state.history), float(state.strain_rate), float(state.rho))
         )
         self._held = LinearInputs.constant(float(state.strain_rate), float(state.rho))
 

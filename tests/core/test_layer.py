@@ -279,3 +279,35 @@ def test_restoring_a_state_continues_the_integrators_history_exactly():
     bare.set_state(LayerState(saved.time, saved.x, saved.next_step, saved.strain_rate, saved.rho))
     fourth = [bare.advance(1e-4, 100.0, 0.0) for _ in range(20)]
     assert abs(fourth[-1].shear_stress - first[-1].shear_stress) / 40e6 < 1e-7
+
+
+@pytest.mark.parametrize("tamper", ["order", "ipiv", "nan", "inputs", "rtol"])
+def test_a_tampered_history_is_not_continued(tamper):
+    """A restored history that is not one of this integrator under the state's inputs (an
+    order out of range, row interchanges out of range, a nan, other inputs, another
+    tolerance) is refused: the layer restarts from the state, as without a history, and
+    never indexes out of its arrays."""
+    layer = _layer(B=0.37)
+    for _ in range(5):
+        layer.advance(1e-4, 100.0, 0.0)
+    saved = layer.get_state()
+    h = {k: np.array(v, copy=True) for k, v in saved.history.items()}
+    if tamper == "order":
+        h["iv"][0] = 99
+    elif tamper == "ipiv":
+        h["ipiv"][3] = 10**9
+    elif tamper == "nan":
+        h["D"][2, 1] = np.nan
+    elif tamper == "inputs":
+        h["fs"][7] = 50.0
+    else:
+        h["fs"][4] = 1e-3
+    bad = LayerState(saved.time, saved.x, saved.next_step, saved.strain_rate, saved.rho, h)
+    bare = LayerState(saved.time, saved.x, saved.next_step, saved.strain_rate, saved.rho)
+    a, b = _layer(B=0.37), _layer(B=0.37)
+    a.set_state(bad)
+    b.set_state(bare)
+    assert a.get_state().history is None
+    ra = [a.advance(1e-4, 100.0, 0.0).shear_stress for _ in range(5)]
+    rb = [b.advance(1e-4, 100.0, 0.0).shear_stress for _ in range(5)]
+    assert ra == rb
