@@ -96,7 +96,13 @@ def vibration_factor(q: Array, rho: Array) -> Array:
     anyway (text after eq. sschi)."""
     rho_arr = np.asarray(rho, dtype=float)
     safe = np.where(rho_arr > 0.0, rho_arr, 1.0)
-    return np.where(rho_arr > 0.0, np.exp(-(q**2) / safe), 0.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        arg = -(q**2) / safe
+    # where exp underflows to 0 (q^2/rho beyond 746, e.g. any q against a subnormal rho) the
+    # factor and its derivative are 0; the complex step of the Jacobian would otherwise
+    # meet exp(-inf + i inf) = nan there
+    r = np.exp(np.where(np.real(arg) > -746.0, arg, -746.0))
+    return np.where((rho_arr > 0.0) & (np.real(arg) > -746.0), r, 0.0)
 
 
 def chi_source(

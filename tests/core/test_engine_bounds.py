@@ -53,11 +53,14 @@ def test_right_hand_side_is_finite_and_the_references_at_subnormal_rho(rho):
         assert np.allclose(out, ref, rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.parametrize("engine", ["compiled", "scipy"])
 @pytest.mark.parametrize("rho", [1e-320, 1e-309])
-def test_subnormal_rho_runs_as_no_vibration(rho):
-    """The run of the issue finishes, and a subnormal rho is no vibration to within rounding."""
-    a = _run({"rho": rho})
-    b = _run({"rho": 0.0})
+def test_subnormal_rho_runs_as_no_vibration(rho, engine):
+    """The run of the issue finishes with either engine (the scipy engine's complex-step
+    Jacobian met exp(-inf + i inf) = nan where q^2 / rho overflows: "Factor is exactly
+    singular"), and a subnormal rho is no vibration to within rounding."""
+    a = _run({"rho": rho, "engine": engine})
+    b = _run({"rho": 0.0, "engine": engine})
     assert np.allclose(a["shear_stress"], b["shear_stress"], rtol=1e-12, atol=0.0)
 
 
