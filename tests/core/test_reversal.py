@@ -174,16 +174,17 @@ def test_elastic_unloading_after_a_reversal_has_slope_G_over_p():
     assert fit[0] == pytest.approx(slope, rel=1e-7)
     assert np.max(np.abs(np.polyval(fit, e) - mu)) < 1e-8
     assert np.max(slip) - np.min(slip) <= 1e-7 * np.max(slip)
-    # stepping from outside does the same; each step is a fresh solve with no
-    # history of the transient, so here the slope is G/p to rounding (measured 2e-15)
+    # stepping from outside does the same; the stepper continues the integrator across
+    # the communication points under the held rate, so it too carries the transient in
+    # its history for a few steps (measured: slope 4.2e-11 relative, slip 1.8e-11)
     layer = GougeLayer(p)
     for _ in range(4):
         layer.advance(t_rev / 4, 10.0, 0.0)
     outs = [layer.advance(1e-3, -10.0, 0.0) for _ in range(20)]  # back to strain 0
     e = np.array([o.strain for o in outs[2:]])
     mu = np.array([o.mu for o in outs[2:]])
-    assert np.diff(mu) / np.diff(e) == pytest.approx(np.full(e.size - 1, slope), rel=1e-12)
-    assert outs[-1].mu < -0.2 and outs[-1].slip == pytest.approx(outs[2].slip, rel=1e-14)
+    assert np.diff(mu) / np.diff(e) == pytest.approx(np.full(e.size - 1, slope), rel=1e-9)
+    assert outs[-1].mu < -0.2 and outs[-1].slip == pytest.approx(outs[2].slip, rel=1e-9)
 
 
 def test_stepping_at_negative_rate_mirrors_stepping_at_positive_rate():
