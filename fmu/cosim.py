@@ -153,7 +153,9 @@ def _signals_deferred() -> Iterator[list[int]]:
     yielded), so that no exception is raised inside an FMU call, where the
     slave's Python code would turn it into an FMI error (or swallow it); the
     master loop checks the list between calls and :func:`_raise_pending`
-    raises the interrupt outside.  Only in the main thread."""
+    raises the interrupt outside.  A second signal while the first waits
+    (a long FMU call: the first step compiles the engine) is raised at once;
+    the slave refuses the call it interrupts.  Only in the main thread."""
     pending: list[int] = []
     if threading.current_thread() is not threading.main_thread():
         yield pending
@@ -161,6 +163,8 @@ def _signals_deferred() -> Iterator[list[int]]:
 
     def note(signum: int, frame: object) -> None:
         pending.append(signum)
+        if len(pending) > 1:  # asked again while a long FMU call runs (the first step compiles):
+            _raise_pending(pending)  # interrupt it; the slave turns this into a refused call
 
     previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -245,7 +249,12 @@ def cosimulate(
     t_end, dt, n = check_size(stop_time, step_size)
     check_step(dt, resolved, lv)
     with _signals_deferred() as pending:
-        rows = _cosimulate(gouge_fmu, loader_fmu, gv, preset, lv, t_end, dt, n, pending)
+        try:
+            rows = _cosimulate(gouge_fmu, loader_fmu, gv, preset, lv, t_end, dt, n, pending)
+        except (CosimError, FMICallException):
+            if not pending:
+                raise
+            rows = None  # the call failed because it was interrupted: the interrupt is the news
     _raise_pending(pending)
     assert rows is not None
     series = {name: rows[:, i].copy() for i, (name, _) in enumerate(COLUMNS)}

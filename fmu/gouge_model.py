@@ -14,6 +14,7 @@ imports neither pythonfmu nor pythonfmu3.  :class:`fmu.gouge_slave.StzGouge`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
@@ -126,6 +127,12 @@ class GougeModel:
         strains, the integrator's next step size)."""
         return {"params": dict(self._layer.params), "layer": self._layer.get_state().to_dict()}
 
+    def check_initialized_values(self, values: Mapping[str, Any]) -> None:
+        """The preset and the parameters of an initialized instance's state must
+        resolve (a known preset, every value in its range)."""
+        own = {k: v for k, v in values.items() if k != "preset"}
+        registry.resolve(preset=values["preset"], overrides=own)
+
     def prepare_model_state(self, state: Mapping[str, Any], values: Mapping[str, Any]) -> Callable[[], None]:
         """Check a saved layer (its parameters through the registry, its state
         against the grid) and return the function that installs it."""
@@ -134,10 +141,7 @@ class GougeModel:
             raise ValueError(f"'params' is a {type(params).__name__}, not a mapping")
         resolved = registry.resolve(overrides=params)
         saved = layer_module.LayerState.from_dict(state["layer"])
-        if not np.all(np.isfinite(saved.y)):
-            raise ValueError("the layer state has values that are not finite")
-        if saved.next_step is not None and not saved.next_step > 0.0:
-            raise ValueError(f"the integrator's next step {saved.next_step!r} s is not positive")
+        _check_layer_state(saved, resolved)
         if resolved == dict(self._layer.params):
             layer = self._layer
         else:
@@ -158,3 +162,43 @@ class GougeModel:
             self._out = out
 
         return install
+
+
+def _bounds() -> tuple[float, float, float]:
+    """What no run from admissible parameters reaches: the largest compactivity
+    (an initial profile's peak chi_init (1 + init_amplitude), or a steady value
+    chi_hat, chi_tilde, at the ends of their ranges), a stress ratio s/p of a
+    thousand, and a strain of 1e15 (where a double no longer resolves a step of
+    strain 0.1; a master may step an FMU beyond any ``strain_end``)."""
+    r = registry.REGISTRY
+    chi = max(float(r["chi_init"].maximum) * (1.0 + float(r["init_amplitude"].maximum)),
+              2.0 * float(r["chi_init"].maximum), float(r["chi_hat"].maximum), float(r["chi_tilde"].maximum))
+    return chi, 1e3, 1e15
+
+
+def _check_layer_state(saved: Any, params: Mapping[str, Any]) -> None:
+    """Refuse a saved layer state that no run of these parameters produces
+    (``ValueError`` naming the part): non-finite values, a compactivity not
+    in (0, bound], an absurd stress ratio or strain, a time or next step that
+    is not a positive finite number, inputs outside the registry's ranges."""
+    chi_max, mu_max, strain_max = _bounds()
+    x = np.asarray(saved.x, dtype=float)
+    n = int(params["n_cells"])
+    if not np.all(np.isfinite(x)):
+        raise ValueError("the layer state has values that are not finite")
+    if x.shape == (n + 3,):
+        chi = x[:n]
+        if not (np.all(chi > 0.0) and np.all(chi <= chi_max)):
+            raise ValueError(f"the layer state's compactivity ranges over [{chi.min()!r}, {chi.max()!r}], "
+                             f"outside (0, {chi_max:g}]")
+        if not abs(x[n]) <= mu_max:
+            raise ValueError(f"the layer state's stress ratio {x[n]!r} is beyond {mu_max:g}")
+        if not (abs(x[n + 1]) <= strain_max and abs(x[n + 2]) <= strain_max):
+            raise ValueError(f"the layer state's strains {x[n + 1]!r}, {x[n + 2]!r} are beyond "
+                             f"{strain_max:g}")
+    if not (math.isfinite(saved.time) and saved.time >= 0.0):
+        raise ValueError(f"the layer's time {saved.time!r} s is not a finite number >= 0")
+    if saved.next_step is not None and not (math.isfinite(saved.next_step) and saved.next_step > 0.0):
+        raise ValueError(f"the integrator's next step {saved.next_step!r} s is not positive")
+    for name in INPUTS:
+        registry.REGISTRY[name].validate(getattr(saved, name))

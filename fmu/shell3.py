@@ -82,37 +82,55 @@ class FmuShell3(ShellBase, Fmi3Slave):
             if value is not None:
                 setattr(self, name, value)
         self.register_variable(fmi3_variables.independent_time(lambda: self._time))
+        #: the getters' answers by type, and how much of each the last answer used (see _answer)
+        self._buffers: dict[str, list[Any]] = {}
+        self._used: dict[str, int] = {}
 
     def refusal_status(self, refusal: Refusal) -> str:
         """A refused step is logged as a discard, everything else as an error."""
         return "discard" if refusal.discard else refusal.status
 
     # ---------------------------------------------------------------- getters and setters
-    def _get_padded(self, kind: str, vrs: list[int]) -> list[Any]:
-        """The values of ``vrs``; with an array among them, padded at the end.
+    def _answer(self, kind: str, values: list[Any]) -> list[Any]:
+        """``values`` as the list the binary reads, with room to read past them.
 
         The binary copies as many values as the master's ``nValues`` from the
-        list, without checking its length; a master that sizes an array by
-        its structural parameter's start value (fmpy 0.3 does) rather than the
-        value set would read past the end, which leaves a Python error set
-        inside the binary.  Padding to the longest array any valid structural
-        parameter allows keeps that read inside the list; the values past the
-        arrays' true lengths are the type's placeholder (NaN for Float64).
-        """
-        out = self._get(kind, vrs)
-        n_arrays = sum(1 for vr in vrs
-                       if type(vr) is int and getattr(self.vars.get(vr), "dimensions", None))
-        if n_arrays:
-            out.extend([self.TYPES[kind][2]] * (n_arrays * self.MAX_ARRAY_LENGTH))
-        return out
+        list without checking its length (it does not pass ``nValues`` to
+        Python): a master that asks for more values than its references have,
+        for example one that sizes an array by its structural parameter's start
+        value rather than the value set (fmpy 0.3 does), would read past the
+        end, which leaves a Python error set inside the binary (fmpy raises
+        ``SystemError``).  So the answer is a per-type buffer as long as all
+        variables at once can be (each array at the longest length any valid
+        structural parameter allows); the values past the answer are the
+        type's placeholder (NaN for Float64, 0, "", False).  Writing into the
+        buffer costs as much as the answer, not the buffer's length."""
+        placeholder = self.TYPES[kind][2]
+        buffer = self._buffers.get(kind)
+        if buffer is None:
+            n_arrays = sum(1 for v in self.vars.values() if getattr(v, "dimensions", None))
+            buffer = [placeholder] * (len(self.vars) + n_arrays * self.MAX_ARRAY_LENGTH)
+            self._buffers[kind] = buffer
+            self._used[kind] = 0
+        k = len(values)
+        if k > len(buffer):  # more references than variables (repeated ones): a list of its own
+            return values + [placeholder] * len(buffer)
+        buffer[:k] = values
+        used = self._used[kind]
+        if used > k:
+            buffer[k:used] = [placeholder] * (used - k)
+        self._used[kind] = k
+        return buffer
 
     def get_float64(self, vrs: list[int]) -> list[float]:
         """fmi3GetFloat64 (arrays element by element); a refused reference reads NaN and logs why."""
-        return self._guard("fmi3GetFloat64", lambda: self._get_padded("Float64", vrs), [math.nan] * len(vrs))
+        return self._answer("Float64", self._guard("fmi3GetFloat64", lambda: self._get("Float64", vrs),
+                                                   [math.nan] * len(vrs)))
 
     def get_int32(self, vrs: list[int]) -> list[int]:
         """fmi3GetInt32; a refused reference reads 0 and logs why."""
-        return self._guard("fmi3GetInt32", lambda: self._get("Int32", vrs), [0] * len(vrs))
+        return self._answer("Int32", self._guard("fmi3GetInt32", lambda: self._get("Int32", vrs),
+                                                 [0] * len(vrs)))
 
     def get_int64(self, vrs: list[int]) -> list[int]:
         """fmi3GetInt64 (the slaves have no Int64 variables); logs why."""
@@ -125,11 +143,13 @@ class FmuShell3(ShellBase, Fmi3Slave):
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         """fmi3GetBoolean (the slaves have no Boolean variables); logs why."""
-        return self._guard("fmi3GetBoolean", lambda: self._get("Boolean", vrs), [False] * len(vrs))
+        return self._answer("Boolean", self._guard("fmi3GetBoolean", lambda: self._get("Boolean", vrs),
+                                                   [False] * len(vrs)))
 
     def get_string(self, vrs: list[int]) -> list[str]:
         """fmi3GetString; a refused reference reads "" and logs why."""
-        return self._guard("fmi3GetString", lambda: self._get("String", vrs), [""] * len(vrs))
+        return self._answer("String", self._guard("fmi3GetString", lambda: self._get("String", vrs),
+                                                  [""] * len(vrs)))
 
     def set_float64(self, vrs: list[int], values: list[float]) -> None:
         """fmi3SetFloat64 of inputs and (before initialization) parameters; refused as a whole otherwise."""

@@ -169,6 +169,12 @@ class ShellBase:
         that installs it (which must not fail); raise anything to refuse it."""
         raise NotImplementedError
 
+    def check_initialized_values(self, values: Mapping[str, Any]) -> None:
+        """Raise if ``values``, the parameters of a state taken after
+        initialization, could not have passed it (a tampered state); the
+        default accepts them (the model part is checked by
+        :meth:`prepare_model_state`)."""
+
     # ---------------------------------------------------------------- registration
     def add_parameter(self, param: Any) -> None:
         """A fixed FMI parameter for a registry :class:`Parameter`, starting at its default
@@ -292,6 +298,17 @@ class ShellBase:
             out.extend(self._guard(call, read, [placeholder]))
         return out
 
+    def _size(self, vr: Any) -> int:
+        """Number of values the variable ``vr`` takes in a setter (1 for a scalar or an
+        unknown reference, which is refused by name later)."""
+        var = self.vars.get(vr) if type(vr) is int else None
+        if var is None or not getattr(var, "dimensions", None):
+            return 1
+        try:
+            return int(var.size(self.vars))
+        except Exception:
+            return 1
+
     def _check_settable(self, call: str, var: Any) -> None:
         causality = var.causality.name if var.causality is not None else ""
         if causality == "input":
@@ -311,6 +328,10 @@ class ShellBase:
 
         def body() -> None:
             refs, new = list(vrs), list(values)
+            needed = sum(self._size(vr) for vr in refs)
+            if len(new) != needed:  # FMI 3.0 passes the two counts apart; FMI 2.0 hosts give one
+                raise Refusal(f"{call}: {len(refs)} value reference(s) need {needed} value(s), "
+                              f"{len(new)} given; none was set")
             problems: list[str] = []
             accepted: list[tuple[Any, Any]] = []
             for vr, value in zip(refs, new, strict=False):
@@ -485,6 +506,8 @@ class ShellBase:
             for name, value in inputs.items():
                 if isinstance(value, bool) or not isinstance(value, int | float):
                     raise ValueError(f"input '{name}' = {value!r} is not a number")
+            if phase in (Phase.STEPPING, Phase.TERMINATED):  # these passed the initialization's checks
+                self.check_initialized_values(values)
             install = self.prepare_model_state(state["model"], values)
         except KeyError as exc:
             raise Refusal(f"{call} refused: the state has no entry {exc}; "

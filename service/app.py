@@ -27,7 +27,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 from .dispatcher import Dispatcher
-from .middleware import AllowedHosts, BodyLimits, IdenticalSubmitCache, ServerTiming
+from .middleware import AllowedHosts, BodyLimits, IdenticalSubmitCache, JsonByDefault, ServerTiming
 from .pool import DaskPool, LocalPool
 from .routes import meta, page, runs, steady
 from .routes.page import PageFiles
@@ -281,4 +281,5 @@ def create_app(settings: Settings | None = None, *, started: Running | None = No
     app.add_middleware(BodyLimits, max_bytes=settings.max_body_bytes, max_depth=settings.max_json_depth)
     app.add_middleware(AllowedHosts, allowed=settings.allowed_hosts)
     app.add_middleware(ServerTiming)
+    app.add_middleware(JsonByDefault)  # outermost: every layer sees the body's type as the docs say
     return app

@@ -176,6 +176,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
             )
             server = uvicorn.Server(config)
+            app.state.stopping = lambda: server.should_exit  # event streams end when it stops
             server.run(sockets=[sock])
         finally:
             running.stop()

@@ -84,6 +84,20 @@ def host_allowed(host: str, allowed: tuple[str, ...]) -> bool:
     return False
 
 
+class JsonByDefault:
+    """Read a request body sent without a Content-Type as JSON (docs/service.md):
+    such a request gets ``Content-Type: application/json`` before anything else
+    sees it (FastAPI would otherwise take its body for bytes and answer 422)."""
+
+    def __init__(self, app) -> None:
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] == "http" and header(scope, b"content-type") is None:
+            scope = {**scope, "headers": [*scope.get("headers", []), (b"content-type", b"application/json")]}
+        return await self.app(scope, receive, send)
+
+
 class AllowedHosts:
     """Refuse with 400 a request whose Host header names none of the allowed hosts.
 

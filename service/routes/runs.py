@@ -87,6 +87,12 @@ def cancel_run(run_id: RunId, store: StoreDep, dispatcher: DispatcherDep) -> Run
     return service.to_public(service.cancel_run(run_id=run_id, store=store, dispatcher=dispatcher))
 
 
+def _stopping(request: Request) -> bool:
+    """Whether the server is shutting down (``stz serve`` sets ``app.state.stopping``)."""
+    stopping = getattr(request.app.state, "stopping", None)
+    return bool(stopping()) if callable(stopping) else False
+
+
 @router.get(
     "/{run_id}/events",
     summary="progress as server-sent events until the run ends",
@@ -114,8 +120,8 @@ async def run_events(run_id: RunId, request: Request, store: StoreDep) -> Stream
             elif idle >= HEARTBEAT_S:
                 idle = 0.0
                 yield ": keep-alive\n\n"
-            if await request.is_disconnected():
-                return
+            if await request.is_disconnected() or _stopping(request):
+                return  # the server stops (Ctrl-C): end the stream rather than be cancelled
             await asyncio.sleep(EVENT_POLL_S)
             idle += EVENT_POLL_S
 

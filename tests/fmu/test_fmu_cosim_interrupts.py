@@ -87,7 +87,8 @@ def test_sigint_to_a_real_cosim_process_exits_130(fmus, tmp_path):
         time.sleep(0.5)
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=240)  # the FMU call under way ends first (a cold first
+        # step compiles the engine, which can take a minute on a loaded machine)
     finally:
         if proc.poll() is None:
             proc.kill()
