@@ -7,9 +7,14 @@ protects the user's files:
 * a result folder carries a marker file, :data:`MARKER`, naming its kind;
 * a result folder is built in a temporary folder ``.NAME.XXXX.partial`` beside
   its target and appears whole, by rename, or not at all;
-* it may replace only a previous result folder of the same kind (or an empty
-  folder); anything else at the target (a file, a folder with other files, a
-  result of another kind) is refused with an :class:`OutputError`;
+* it may replace only a previous result folder of the same kind that holds
+  nothing but that kind's files and its marker (:func:`foreign_entry`), or an
+  empty folder; anything else at the target (a file, a folder with other files,
+  a previous result with a user's file in it, a result of another kind) is
+  refused with an :class:`OutputError`;
+* concurrent writers of one target finish one at a time (a lock on the
+  folder that holds it), and temporary folders of writers that died are
+  removed by later writers (:func:`remove_dead_partials`);
 * ``report`` is the one kind written *into* an existing folder (the default is
   the ``reports`` package itself): it replaces only its own items
   (:data:`REPORT_ITEMS`), and only in a folder that holds a previous report's
@@ -393,13 +398,20 @@ def _temp_folder(target: Path, tag: str) -> Path:
     return tmp
 
 
-def _claim(tmp: Path) -> int:
+def _claim(tmp: Path) -> int | None:
     """Put the locked owner file into the writer's temporary folder ``tmp`` (locked
     before it appears under its name, so no one sees it unlocked while its writer
-    lives); returns its descriptor, which holds the lock."""
+    lives); returns its descriptor, which holds the lock.  Where the file system
+    has no locks, there is no owner file (None): the folder is then never taken
+    for a dead writer's."""
     fd, name = tempfile.mkstemp(prefix=".stz-writer.", dir=tmp)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
+    except OSError:
+        os.close(fd)
+        os.unlink(name)
+        return None
+    try:
         os.write(fd, f"{os.getpid()}\n".encode())
         os.rename(name, tmp / OWNER)
     except BaseException:
