@@ -120,3 +120,49 @@ def test_the_api_refuses_an_oversized_cosim_before_loading(tmp_path):
 
     with pytest.raises(ParameterError, match="memory limit"):
         cosimulate(tmp_path / "absent.fmu", tmp_path / "absent.fmu", {}, {"stiffness": 1e11}, 1e5, 1e-4)
+
+
+# The CLI in a child whose gouge takes 60 s over its first step (as a first step that compiles
+# the engine on a cold cache can take long), and which sends itself SIGINT twice during it.
+_LONG_FIRST_STEP = textwrap.dedent("""
+    import os, signal, sys, threading, time
+    import fmu.host as host
+    from stz_core.cli import main
+
+    load = host.load
+
+    def load_then_slow_down(path, name, *args, **kwargs):
+        slave = load(path, name, *args, **kwargs)
+        if name == "gouge":
+            model = next(m for n, m in sys.modules.items() if n.endswith(".fmu.gouge_model"))
+            step = model.GougeModel.step_model
+            calls = []
+
+            def slow_first_step(self, t, h):
+                if not calls:
+                    calls.append(t)
+                    threading.Thread(target=ctrl_c_twice, daemon=True).start()
+                    time.sleep(60)
+                return step(self, t, h)
+
+            model.GougeModel.step_model = slow_first_step
+        return slave
+
+    def ctrl_c_twice():
+        for _ in range(2):
+            time.sleep(0.5)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    host.load = load_then_slow_down
+    sys.exit(main(sys.argv[1:]))
+""")
+
+
+def test_a_second_ctrl_c_interrupts_a_long_fmu_call(fmus, tmp_path):
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", _LONG_FIRST_STEP, *_cosim_args(fmus, tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert (proc.returncode, proc.stderr.strip()) == (130, "stz: interrupted"), proc.stderr
+    assert time.monotonic() - t0 < 50  # well before the 60 s step would have ended
+    assert list(tmp_path.iterdir()) == []
