@@ -164,9 +164,10 @@ def run_diagnostics(
     excursion (see :func:`shear_sense`): a run sheared backwards gives the mirror image of the
     forward run (negative peak and steady stress, the same positive drop sizes
     and recurrence strain).  With ``steps`` (the run's step record: arrays
-    "strain" and "shear_stress" at every accepted step) the peak and the stress
-    drops are measured on the steps, the steady stress (a mean over strain) on
-    the evenly spaced output samples.
+    "strain" and "shear_stress" at every accepted step) the stress drops are
+    measured on the steps; the peak, its strain and the steady stress (a mean
+    over strain) stay on the evenly spaced output samples, where two runs with
+    the same outputs (a run and its mirror image) have them at the same strains.
     """
     sense = shear_sense(strain)
     strain = sense * np.asarray(strain, dtype=float)
@@ -176,21 +177,21 @@ def run_diagnostics(
         s_drop = sense * np.asarray(steps["shear_stress"], dtype=float)
     else:
         e_drop, s_drop = strain, stress
-    i_peak = int(np.argmax(s_drop))
-    peak = float(s_drop[i_peak])
+    i_peak = int(np.argmax(stress))
+    peak = float(stress[i_peak])
     # the tail starts on an output point; a relative margin of 1e-9 of the range keeps that point
     # in whatever the rounding of the strain series (a mirrored run must select the same samples)
     span = strain[-1] - strain[0]
     tail = strain >= strain[-1] - STEADY_FRACTION * span - 1e-9 * abs(span)
     steady = float(np.mean(stress[tail]))
-    drops = stress_drops(e_drop, s_drop, drop_threshold * max(abs(peak), 1e-300))
+    drops = stress_drops(e_drop, s_drop, drop_threshold * max(abs(float(np.max(s_drop))), 1e-300))
     events = drops[1:]
     sizes = [d.size for d in events]
     peaks = [d.strain_peak for d in events]
     recurrence = float(np.mean(np.diff(peaks))) if len(peaks) >= 2 else float("nan")
     return RunDiagnostics(
         peak_stress=sense * peak,
-        strain_at_peak=sense * float(e_drop[i_peak]),
+        strain_at_peak=sense * float(strain[i_peak]),
         steady_stress=sense * steady,
         n_drops=len(drops),
         stick_slip_events=len(events),

@@ -149,12 +149,13 @@ def run(
     g_in = np.interp(t_out, loading.strain_rate.times, loading.strain_rate.values)
     r_in = np.interp(t_out, loading.rho.times, loading.rho.values)
     series, chi, gpl = _outputs(layer, t_out, samples, g_in, r_in)
-    diag = run_diagnostics(
-        series["strain"], series["shear_stress"], series["localization_fraction"], series["band_width"]
-    )
-    final = LayerState(t_end, x, hint, float(g_in[-1]), float(r_in[-1]))
     rec = np.concatenate(record, axis=1)
     steps = {"time": rec[0], "strain": rec[1], "shear_stress": rec[2] * float(p["pressure"])}
+    diag = run_diagnostics(  # drops and peak on the accepted steps (diagnostics module docstring)
+        series["strain"], series["shear_stress"], series["localization_fraction"], series["band_width"],
+        steps=steps,
+    )
+    final = LayerState(t_end, x, hint, float(g_in[-1]), float(r_in[-1]))
     return RunResult(
         params=p, y=layer.grid.y, series=series, chi=chi, plastic_strain_rate=gpl,
         diagnostics=diag, counters=layer.counters, wall_time=_time.perf_counter() - t_start,

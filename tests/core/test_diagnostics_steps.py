@@ -26,7 +26,7 @@ def test_run_diagnostics_measures_drops_on_the_steps_when_given() -> None:
     assert stepped.stick_slip_events == 27  # teeth end at 0.4, 0.5, ..., 3.0
     assert stepped.mean_event_size == pytest.approx(1.0, abs=0.011)
     assert sampled.mean_event_size < 0.8
-    assert stepped.peak_stress == pytest.approx(12.0 * 0.299 / 0.3, rel=1e-9)  # the last step before 0.3
+    assert stepped.peak_stress == sampled.peak_stress  # whole-run measures on the output samples
     # the steady stress stays the mean over the evenly spaced output samples
     assert stepped.steady_stress == sampled.steady_stress
 
