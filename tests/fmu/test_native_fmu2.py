@@ -119,16 +119,21 @@ def test_native_fmu_stick_slip_with_the_machine_spring_has_the_same_events(nativ
     assert counts["core"] >= 3 and len(set(counts.values())) == 1, counts
 
 
-def test_native_fmu_applies_exactly_the_parameters_set_over_the_preset(native):
+def test_native_fmu_applies_exactly_the_parameters_set_over_the_preset(native, fmus):
     changed = "init_amplitude"  # a value the preset changes
-    start = {"preset": "calibrated", changed: DEFAULTS[changed], "n_cells": 8}
-    slave = host.load(native.gouge, "semantics", start=start)
-    try:
-        names = ["A", "B", "machine_stiffness", changed]
-        got = dict(zip(names, slave.get_reals(names), strict=True))
-    finally:
-        slave.close()
-    expected = resolve(preset="calibrated", overrides={changed: DEFAULTS[changed]})
+    start = {"preset": "calibrated", changed: DEFAULTS[changed], "machine_stiffness": 0.0, "n_cells": 8}
+    names = ["A", "B", "machine_stiffness", changed]
+    readings = []
+    for path in (native.gouge, fmus.gouge):  # the pythonfmu FMU applies the same rule
+        slave = host.load(path, "semantics", start=start)
+        try:
+            readings.append(slave.get_reals([v.name for v in slave.model_description.modelVariables
+                                             if v.causality == "parameter" and v.type == "Real"]))
+            got = dict(zip(names, slave.get_reals(names), strict=True))
+        finally:
+            slave.close()
+    assert readings[0] == readings[1]
+    expected = resolve(preset="calibrated", overrides={changed: DEFAULTS[changed], "machine_stiffness": 0.0})
     for name, value in got.items():
         assert value == expected[name], name
     assert got[changed] == DEFAULTS[changed] != PRESETS["calibrated"][changed]
