@@ -3,7 +3,7 @@
 Runs StzGouge.fmu on SpringBlockLoader.fmu with the set ``resources/StickSlip.ssv``
 of the shipped SSP to a load-point strain of 0.9 (18000 steps of 5e-7 s) through
 
-* ``stz cosim``'s master (``fmu.cosim.cosimulate``: Gauss-Seidel, loader first, no lag), and
+* ``stz cosim``'s master (``fmu.hosts.cosim.cosimulate``: Gauss-Seidel, loader first, no lag), and
 * fmpy's SSP master (``fmpy.ssp.simulation.simulate_ssp``: Jacobi, the gouge one step behind),
 
 and the core with the calibrated preset's own machine spring, and prints the peak stress,
@@ -39,8 +39,8 @@ def main() -> None:
     from fmpy.ssp.ssd import read_ssv
 
     from fmu.build import build
-    from fmu.cosim import cosimulate
-    from fmu.ssp import (
+    from fmu.hosts.cosim import cosimulate
+    from fmu.shared.ssp import (
         SSP_NAME,
         STICK_SLIP_GOUGE,
         STICK_SLIP_RATE,

@@ -126,7 +126,7 @@ def test_the_api_refuses_an_oversized_cosim_before_loading(tmp_path):
 # the engine on a cold cache can take long), and which sends itself SIGINT twice during it.
 _LONG_FIRST_STEP = textwrap.dedent("""
     import os, signal, sys, threading, time
-    import fmu.host as host
+    import fmu.hosts.host as host
     from stz_core.cli import main
 
     load = host.load
@@ -134,7 +134,7 @@ _LONG_FIRST_STEP = textwrap.dedent("""
     def load_then_slow_down(path, name, *args, **kwargs):
         slave = load(path, name, *args, **kwargs)
         if name == "gouge":
-            model = next(m for n, m in sys.modules.items() if n.endswith(".fmu.gouge_model"))
+            model = next(m for n, m in sys.modules.items() if n.endswith(".fmu.pythonfmu.gouge_model"))
             step = model.GougeModel.step_model
             calls = []
 

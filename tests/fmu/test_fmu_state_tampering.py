@@ -12,7 +12,7 @@ import math
 
 import pytest
 
-from fmu import host, host3
+from fmu.hosts import host, host3
 
 N = 12
 START = {"n_cells": N, "strain_rate": 100.0, "rho": 0.0}
