@@ -137,12 +137,12 @@ def episode_text(loading) -> list[str]:
 
 
 def run_subtitle(params: Mapping[str, object], *, scenario: str | None, preset: str | None,
-                 loading=None) -> str:
-    """The parameters that matter for reading a run's figure, and every value
-    that differs from the scenario under its preset (a sweep point's swept
-    values, ``--set`` overrides)."""
-    from .registry import DEFAULT_PRESET, REGISTRY, ParameterError, resolve
-    from .scenarios import get
+                 loading=None, overrides: Mapping[str, object] | None = None) -> str:
+    """The parameters that matter for reading a run's figure, and the values set
+    over the scenario under its preset (``overrides``: a sweep point's swept
+    values, ``--set`` values; the run's own :attr:`RunSpec.overrides`, so that
+    nothing is resolved again for a title)."""
+    from .registry import DEFAULT_PRESET, REGISTRY
 
     name = DEFAULT_PRESET if preset is None else preset
     k = float(params["machine_stiffness"])  # type: ignore[arg-type]
@@ -157,11 +157,7 @@ def run_subtitle(params: Mapping[str, object], *, scenario: str | None, preset: 
     episodes = episode_text(loading)
     if episodes:
         lines.append("vibration: " + "; ".join(episodes))
-    try:
-        base = get(scenario).params(preset=preset) if scenario else resolve(preset)
-    except ParameterError:
-        base = {}
-    changed = [n for n in REGISTRY if n in base and params.get(n) != base[n]]
+    changed = [n for n in REGISTRY if n in (overrides or {}) and n in params]
     if changed:
         text = ", ".join(f"{n} = {params[n] if isinstance(params[n], str) else _g(params[n])}"
                          for n in changed)
@@ -189,7 +185,9 @@ def run_figures(
     thickness = float(result.params["thickness"])
     window = float(result.params["band_window"])
     title = scenario or "custom run"
-    subtitle = run_subtitle(result.params, scenario=scenario, preset=preset, loading=result.loading)
+    spec = getattr(result, "spec", None)
+    subtitle = run_subtitle(result.params, scenario=scenario, preset=preset, loading=result.loading,
+                            overrides=None if spec is None else spec.overrides)
     extra = 0.16 * (subtitle.count("\n") + 1)
     paths: list[Path] = []
     strain = series["strain"]

@@ -21,7 +21,7 @@ from .integrators import STEP_RECORD_BYTES, LinearInputs, step_budget
 from .layer import GougeLayer, LayerState, WorkCounters
 from .loading import LoadingHistory, time_at_strain
 from .registry import resolve
-from .spec import ResolvedRun
+from .spec import ResolvedRun, RunSpec
 
 Progress = Callable[[float], None]
 
@@ -56,6 +56,9 @@ class RunResult:
     #: shear stress (Pa) at the start and after every accepted step), independent of
     #: ``output_interval``: where stress drops are measured without the output sampling.
     steps: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: What the run was asked to be (scenario, preset, the values set over them), when it
+    #: was given as a :class:`~stz_core.spec.ResolvedRun`; None for ``run(params, loading)``.
+    spec: RunSpec | None = field(default=None, repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.series[name]
@@ -103,8 +106,10 @@ def run(
             raise TypeError("run(resolved) takes its loading from the resolved run; pass no loading")
         p = dict(params.params)
         loading = params.loading
+        spec = params.spec
     else:
         p = resolve(base=params) if params is not None else resolve()
+        spec = None
     layer = GougeLayer(p, resolved=True)
     if loading is None:
         loading = LoadingHistory.constant(float(p["strain_rate"]), float(p["rho"]))
@@ -159,7 +164,7 @@ def run(
     return RunResult(
         params=p, y=layer.grid.y, series=series, chi=chi, plastic_strain_rate=gpl,
         diagnostics=diag, counters=layer.counters, wall_time=_time.perf_counter() - t_start,
-        final_state=final, loading=loading, steps=steps,
+        final_state=final, loading=loading, steps=steps, spec=spec,
     )
 
 

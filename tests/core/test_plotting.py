@@ -74,7 +74,9 @@ def test_sweep_points_show_their_swept_values(tmp_path: Path, captured) -> None:
         (fig,) = [f for k, f in captured.items() if point in k and k.endswith("/stress-strain.png")]
         text = " ".join(t.get_text() for t in fig.texts)
         assert f"imposed rate {rate}/s" in text, point
-        assert ("strain_rate = 10" in text) == (rate == 10), point  # set over the scenario's 100/s
+        (set_line,) = [line for line in text.splitlines() if line.startswith("set: ")]
+        # every point names its swept value, also where it equals the scenario's 100/s
+        assert f"strain_rate = {rate}" in set_line.removeprefix("set: ").split(", "), point
 
 
 def test_localization_figure_has_its_definition_and_the_uniform_flow_line(tmp_path, captured) -> None:
