@@ -130,8 +130,8 @@ class CompiledIntegrator:
             if iv[bdf.I_STATUS] != bdf.NOT_FINITE:  # (a start that is not finite fails in _steps)
                 iv[bdf.I_STATUS] = bdf.RUNNING
             iv[bdf.I_KEVAL] = 0
-            sol = self._steps(D[0].copy(), float(fs[bdf.F_T]), target, np.array([target]), None, max_steps,
-                              False, before)
+            sol = self._steps(D[0], float(fs[bdf.F_T]), target, np.array([target]), None, max_steps,
+                              False, before)  # (_steps copies the state it starts from)
             assert sol.samples is not None
             return Solution(sol.samples[0].copy(), sol.next_step, None, sol.counters, None)
         out = np.empty(D.shape[1])  # already stepped past the target: dense output alone

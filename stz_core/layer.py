@@ -261,8 +261,10 @@ class GougeLayer:
         # with the compiled engine the layer steps through communication points as a run steps
         # through its outputs, continuing the integrator's steps (order, step size, Jacobian)
         # while the inputs stay those of the step before, else starting afresh from the state
-        sol = self.integrate(s.x, 0.0, float(dt), LinearInputs.constant(g, r), s.next_step,
-                             max_steps=budget, through=True)
+        held = self._held
+        inputs = held if held is not None and held.strain_rate == g and held.rho == r \
+            else LinearInputs.constant(g, r)
+        sol = self.integrate(s.x, 0.0, float(dt), inputs, s.next_step, max_steps=budget, through=True)
         self._state = LayerState(s.time + float(dt), sol.x, sol.next_step, g, r)
         return self.outputs()
 
