@@ -8,6 +8,9 @@ Usage:
   python benchmarks/bench_engine.py fig3 [--preset P] [--rtol R] [--atol A] [--runs fig3|iv|all]
   python benchmarks/bench_engine.py calls [--n-cells N]
   python benchmarks/bench_engine.py sensitivity [--preset P] [--run NAME ...]
+  python benchmarks/bench_engine.py versus --baseline DIR [--repeats K]
+  python benchmarks/bench_engine.py signals [--repeats K]
+  python benchmarks/bench_engine.py stepping [--repeats K] [--baseline DIR]
 Each prints a Markdown block for docs/benchmarks.md.  The stick-slip run is
 r10-frictional-unvibrated, preset calibrated on a rigid machine
 (machine_stiffness 0), 200 cells, init_amplitude 0.1, strain 7 (about 25
@@ -224,6 +227,178 @@ def sensitivity(preset: str, names: list[str]) -> None:
     print()
 
 
+#: What :func:`versus` times in each checkout (run in a subprocess with that checkout first on
+#: the path): the stick-slip run, the twelve Fig. 3 runs of the calibrated preset, and the
+#: right-hand side and Jacobian per call at 200 cells; one JSON line of wall times.
+_VERSUS = r"""
+import json, statistics, sys, time
+import numpy as np
+import stz_core
+from stz_core.run import run
+from stz_core.scenarios import SCENARIOS, get
+from stz_core import kernels, model as mdl
+from stz_core.registry import resolve
+name, preset, base = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+sc = get(name)
+p = sc.params(preset, base)
+run(sc.params(preset, {**base, "strain_end": 0.05}))  # load the compiled code
+t0 = time.perf_counter(); r = run(p, sc.loading(p)); stick = time.perf_counter() - t0
+t0 = time.perf_counter()
+for n in [n for n in SCENARIOS if n.startswith("r")]:
+    q = SCENARIOS[n].params("calibrated")
+    run(q, SCENARIOS[n].loading(q))
+fig3 = time.perf_counter() - t0
+q = resolve("calibrated", {"n_cells": 200, "rho": 5e-4})
+m = mdl.Model.from_params(q)
+x = mdl.initial_state(m, q); x[m.n] = 0.55
+c = kernels.constants_array(m)
+g, out = np.empty(m.n), np.empty(m.size)
+jac, w = np.empty((6, m.n + 1)), np.empty((4, m.n))
+def per_call(f):
+    f(); ts = []
+    for _ in range(7):
+        t = time.perf_counter()
+        for _ in range(500):
+            f()
+        ts.append((time.perf_counter() - t) / 500 * 1e6)
+    return statistics.median(ts)
+rhs = per_call(lambda: kernels.rhs(x, 100.0, 5e-4, c, g, out))
+jacobian = per_call(lambda: kernels.jacobian(x, 100.0, 5e-4, c, w, jac))
+print(json.dumps({"stick": stick, "fig3": fig3, "rhs": rhs, "jac": jacobian, "steps": r.counters.nsteps,
+                  "drops": r.diagnostics.n_drops, "where": stz_core.__file__}))
+"""
+
+
+def versus(baseline: str, repeats: int) -> None:
+    """This checkout's compiled engine against another checkout's (``baseline``, e.g. an
+    export of the previous commit), side by side: each repeat runs both, alternating, in
+    fresh processes (compiled code loaded from the cache before timing)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent.parent)
+    name, preset, base = STICK_SLIP
+    res: dict[str, list[dict]] = {"baseline": [], "this": []}
+    for _ in range(repeats):
+        for label, root in (("baseline", baseline), ("this", here)):
+            env = {**os.environ, "PYTHONPATH": root}
+            out = subprocess.run([sys.executable, "-c", _VERSUS, name, preset, json.dumps(base)], env=env,
+                                 capture_output=True, text=True, check=True, cwd=root)
+            res[label].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    med = {k: {f: statistics.median(d[f] for d in v) for f in ("stick", "fig3", "rhs", "jac")}
+           for k, v in res.items()}
+    print(f"### Compiled engine, this code against {baseline}, medians of {repeats} (alternating)\n")
+    print("| quantity | baseline | this | this / baseline |\n|---|---|---|---|")
+    for f, label, unit in (("stick", "stick-slip run", "s"), ("fig3", "twelve Fig. 3 runs (calibrated)", "s"),
+                           ("rhs", "right-hand side per call, 200 cells", "us"),
+                           ("jac", "Jacobian per call, 200 cells", "us")):
+        a, b = med["baseline"][f], med["this"][f]
+        print(f"| {label} ({unit}) | {a:.4g} | {b:.4g} | {b / a:.3f} |")
+    sb, st = res["baseline"][0], res["this"][0]
+    print(f"\nstick-slip run: {sb['steps']} and {st['steps']} steps, "
+          f"{sb['drops']} and {st['drops']} stress drops\n")
+
+
+def signals(repeats: int) -> None:
+    """How long a compiled run takes to act on SIGTERM or SIGINT: ``stz run`` of a run
+    whose steps have become tiny (R0 = 1e6, eps0 = 100, 200 cells, strain 7: its step
+    budget lasts about half a minute), signalled 5 s after its start.  Two times: to
+    the CLI's one-line message (the handler has run: the integration has returned to
+    Python and the partial output is removed) and to the exit of the process (which adds
+    the interpreter's own shutdown)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+
+    cmd = [sys.executable, "-m", "stz_core.cli", "run", "r100-frictional-unvibrated", "--set", "n_cells=200",
+           "--set", "strain_end=7", "--set", "R0=1e6", "--set", "eps0=100"]
+    print(f"### Time from the signal to the message and to the exit of a compiled run, {repeats} repeats\n")
+    print("| signal | exit status | to the message, median (max) s | to the exit, median (max) s |")
+    print("|---|---|---|---|")
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        acted, exited, codes = [], [], set()
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                proc = subprocess.Popen([*cmd, "--out", os.path.join(tmp, "out")], stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.PIPE, text=True)
+                time.sleep(5.0)
+                t0 = time.perf_counter()
+                proc.send_signal(sig)
+                assert proc.stderr is not None
+                for line in proc.stderr:
+                    if "stz: " in line:
+                        acted.append(time.perf_counter() - t0)
+                        break
+                proc.wait(timeout=60)
+                exited.append(time.perf_counter() - t0)
+                codes.add(proc.returncode)
+        print(f"| {sig.name} | {sorted(codes)} | {statistics.median(acted):.3f} ({max(acted):.3f}) "
+              f"| {statistics.median(exited):.3f} ({max(exited):.3f}) |")
+    print()
+
+
+#: What :func:`stepping` times in one process (a checkout first on the path): the one-shot run
+#: of 0.03 s at 100/s (300 outputs) against 300 ``GougeLayer.advance(1e-4, 100, 0)``, interleaved.
+_STEPPING = r"""
+import json, statistics, sys, time
+from stz_core.layer import GougeLayer
+from stz_core.registry import resolve
+from stz_core.run import run
+out = {}
+for n in (100, 200):
+    p = resolve(overrides={"n_cells": n, "strain_rate": 100.0, "rho": 0.0, "strain_end": 3.0,
+                           "output_interval": 0.01})
+    run(p)
+    GougeLayer(p).advance(1e-4, 100.0, 0.0)
+    once, stepped = [], []
+    for _ in range(int(sys.argv[1])):
+        t0 = time.perf_counter(); r = run(p); once.append(time.perf_counter() - t0)
+        layer = GougeLayer(p)
+        t0 = time.perf_counter()
+        for _ in range(300):
+            layer.advance(1e-4, 100.0, 0.0)
+        stepped.append(time.perf_counter() - t0)
+    out[n] = {"once": statistics.median(once), "stepped": statistics.median(stepped),
+              "ratio": statistics.median([b / a for a, b in zip(once, stepped)]),
+              "steps": [r.counters.nsteps, layer.counters.nsteps],
+              "jacobians": [r.counters.njev, layer.counters.njev]}
+print(json.dumps(out))
+"""
+
+
+def stepping(repeats: int, baseline: str | None) -> None:
+    """Stepping from outside against one run (issue 17's target): 300 advances of 1e-4 s at
+    100/s against the one-shot run of the same 0.03 s, at 100 and 200 cells; with
+    ``baseline``, the same in another checkout (alternating processes)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent.parent)
+    roots = [("this", here)] + ([("baseline", baseline)] if baseline else [])
+    res = {}
+    for label, root in roots:
+        out = subprocess.run([sys.executable, "-c", _STEPPING, str(repeats)], capture_output=True, text=True,
+                             check=True, cwd=root, env={**os.environ, "PYTHONPATH": root})
+        res[label] = json.loads(out.stdout.strip().splitlines()[-1])
+    print(f"### Stepping against one run (medians of {repeats}, interleaved in one process)\n")
+    print("| code | n_cells | one-shot (ms) | 300 advances (ms) | stepped / one-shot | steps (run, stepped) "
+          "| Jacobians (run, stepped) |")
+    print("|---|---|---|---|---|---|---|")
+    for label, r in res.items():
+        for n, v in r.items():
+            print(f"| {label} | {n} | {1e3 * v['once']:.1f} | {1e3 * v['stepped']:.1f} | {v['ratio']:.2f} "
+                  f"| {v['steps'][0]}, {v['steps'][1]} | {v['jacobians'][0]}, {v['jacobians'][1]} |")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -241,6 +416,14 @@ def main() -> None:
     e = sub.add_parser("sensitivity")
     e.add_argument("--preset", default="calibrated")
     e.add_argument("--run", action="append", default=None, help="scenario (repeatable)")
+    v = sub.add_parser("versus")
+    v.add_argument("--baseline", required=True, help="another checkout of the project (its root folder)")
+    v.add_argument("--repeats", type=int, default=5)
+    sg = sub.add_parser("signals")
+    sg.add_argument("--repeats", type=int, default=5)
+    st = sub.add_parser("stepping")
+    st.add_argument("--repeats", type=int, default=9)
+    st.add_argument("--baseline", default=None, help="another checkout to time the same way")
     d = sub.add_parser("calls")
     d.add_argument("--n-cells", type=int, default=200)
     args = ap.parse_args()
@@ -251,6 +434,12 @@ def main() -> None:
         scan(pairs)  # type: ignore[arg-type]
     elif args.what == "calls":
         calls(args.n_cells)
+    elif args.what == "stepping":
+        stepping(args.repeats, args.baseline)
+    elif args.what == "signals":
+        signals(args.repeats)
+    elif args.what == "versus":
+        versus(args.baseline, args.repeats)
     elif args.what == "sensitivity":
         sensitivity(args.preset, args.run or ["iv-high-medium", "iv-high-long"])
     else:

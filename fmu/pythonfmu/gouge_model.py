@@ -1,0 +1,204 @@
+"""The gouge layer's model as a co-simulation slave, for both FMI versions.
+
+A thin layer over :class:`stz_core.layer.GougeLayer`: parameters are the
+registry's, each step is one ``advance(step_size, strain_rate, rho)`` with the
+inputs held over the step, and the outputs are the layer's.  The inputs are
+checked by the core against the registry's ranges only, so whatever the
+registry allows (for example a negative strain rate) the FMU accepts.
+
+The FMI side (variables, state machine, refusals, clock, state format) is
+:class:`fmu.pythonfmu.shell_base.ShellBase`; this module holds only the model, and
+imports neither pythonfmu nor pythonfmu3.  :class:`fmu.pythonfmu.gouge_slave.StzGouge`
+(FMI 2.0) and :class:`fmu.pythonfmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from ..shared import _core
+from ..shared.clock import default_experiment
+from .shell_base import Refusal
+
+registry = _core.registry
+layer_module = _core.layer
+
+#: Registry entries that are FMU inputs rather than parameters.
+INPUTS: tuple[str, ...] = ("strain_rate", "rho")
+
+#: Registry entries that are not FMU variables, and why.
+NOT_VARIABLES: dict[str, str] = {
+    "strain_end": "the master chooses the stop time",
+    "output_interval": "the master chooses the communication points",
+}
+
+#: Outputs: name, unit, description (the names are fields of LayerOutputs).
+OUTPUTS: tuple[tuple[str, str, str], ...] = (
+    ("shear_stress", "Pa", "shear stress s on the layer"),
+    ("slip", "m", "slip across the layer: thickness x layer-mean plastic strain"),
+    ("localization_fraction", "1",
+     "share of the plastic flow inside a window of width band_window x thickness around its peak "
+     "(uniform flow gives band_window, a narrow band about 1)"),
+    ("mu", "1", "stress ratio s / p"),
+    ("band_width", "m", "full width at half maximum of the plastic strain rate across the layer"),
+    ("chi_max", "1", "largest compactivity in the layer"),
+    ("chi_mean", "1", "layer-mean compactivity"),
+    ("mean_plastic_strain_rate", "1/s", "layer-mean plastic strain rate"),
+    ("strain", "1", "imposed shear strain: the integral of strain_rate"),
+)
+
+
+def fmu_parameters() -> list[Any]:
+    """The registry parameters that are FMU parameters, in registry order."""
+    return [p for name, p in registry.REGISTRY.items() if name not in INPUTS and name not in NOT_VARIABLES]
+
+
+class GougeModel:
+    """Sheared granular gouge layer (Kothari-Elbanna STZ model): the model part of
+    a slave; mixed in before a shell (:class:`fmu.pythonfmu.shell_base.ShellBase` binding)."""
+
+    author = "stz-gouge developers"
+    description = (
+        "Kothari-Elbanna shear-transformation-zone model of a sheared granular fault gouge layer: "
+        "imposed strain rate and vibration intensity in, shear stress, slip and localization out"
+    )
+    license = "MIT"
+    version = "1"
+    default_experiment = default_experiment()
+    STATE_FORMAT = "stz-gouge-fmu-state/2"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._layer = layer_module.GougeLayer(registry.resolve(), resolved=True)
+        self._out = self._layer.outputs()
+        self.add_string_parameter(
+            "preset",
+            "named parameter set; the parameters the master sets are applied over it; one of "
+            + ", ".join(sorted(registry.PRESETS)),
+            registry.DEFAULT_PRESET,
+        )
+        for p in fmu_parameters():
+            self.add_parameter(p)
+        for name in INPUTS:
+            p = registry.REGISTRY[name]
+            self.add_input(name, f"{p.description}, held over each step; allowed {p.range_text()}", p.default)
+        for name, _unit, text in OUTPUTS:
+            self.add_output(name, text, (lambda n=name: getattr(self._out, n)))
+
+    # ----------------------------------------------------------------- model
+    def resolved_parameters(self, values: Mapping[str, Any] | None = None,
+                            master_set: Iterable[str] | None = None) -> dict[str, Any]:
+        """The parameter set of the layer: the preset, then exactly the
+        parameters the master set before the end of initialization, whatever
+        their values (a value equal to the registry default under a preset
+        that changes it, e.g. ``machine_stiffness`` = 0 under ``calibrated``,
+        means that value; a parameter the master did not set keeps the
+        preset's value)."""
+        values = self._values if values is None else values
+        chosen = self._master_set if master_set is None else set(master_set)
+        overrides = {k: values[k] for k in chosen if k != "preset"}
+        return registry.resolve(preset=values["preset"], overrides=overrides)
+
+    def initialize_model(self) -> None:
+        """Build the layer from the parameters (refused by the registry's checks)."""
+        params = self.resolved_parameters()
+        self._layer = layer_module.GougeLayer(params, resolved=True)
+        self._values = {k: (v if k == "preset" else params[k]) for k, v in self._values.items()}
+        self._out = self._layer.outputs()
+
+    def step_model(self, current_time: float, step_size: float) -> None:
+        """One ``advance`` with the inputs held; the core validates the inputs."""
+        try:
+            out = self._layer.advance(step_size, self._inputs["strain_rate"], self._inputs["rho"])
+        except registry.ParameterError as exc:
+            raise Refusal(f"{self.call('DoStep')} at t = {current_time!r} s refused: {exc}; "
+                          "the state is unchanged", discard=True) from None
+        except layer_module.SolverError as exc:
+            raise Refusal(f"{self.call('DoStep')} at t = {current_time!r} s discarded: {exc}; "
+                          "the state is unchanged", "discard", discard=True) from None
+        self._out = out
+
+    def model_state(self) -> dict[str, Any]:
+        """The layer's parameters and its whole state (chi field, stress,
+        strains, the integrator's next step size)."""
+        return {"params": dict(self._layer.params), "layer": self._layer.get_state().to_dict()}
+
+    def check_initialized_values(self, values: Mapping[str, Any]) -> None:
+        """The preset and the parameters of an initialized instance's state must
+        resolve (a known preset, every value in its range)."""
+        own = {k: v for k, v in values.items() if k != "preset"}
+        registry.resolve(preset=values["preset"], overrides=own)
+
+    def prepare_model_state(self, state: Mapping[str, Any], values: Mapping[str, Any]) -> Callable[[], None]:
+        """Check a saved layer (its parameters through the registry, its state
+        against the grid) and return the function that installs it."""
+        params = state["params"]
+        if not isinstance(params, dict):
+            raise ValueError(f"'params' is a {type(params).__name__}, not a mapping")
+        resolved = registry.resolve(overrides=params)
+        saved = layer_module.LayerState.from_dict(state["layer"])
+        _check_layer_state(saved, resolved)
+        if resolved == dict(self._layer.params):
+            layer = self._layer
+        else:
+            layer = layer_module.GougeLayer(resolved, resolved=True)
+        if saved.y.shape != (layer.n + 3,):
+            raise ValueError(f"the layer state has {saved.y.size} entries; a grid of "
+                             f"{layer.n} cells needs {layer.n + 3}")
+        previous = layer.get_state()
+        layer.set_state(saved)
+        try:
+            out = layer.outputs()
+        finally:
+            layer.set_state(previous)
+
+        def install() -> None:
+            layer.set_state(saved)
+            self._layer = layer
+            self._out = out
+
+        return install
+
+
+def _bounds() -> tuple[float, float, float]:
+    """What no run from admissible parameters reaches: the largest compactivity
+    (an initial profile's peak chi_init (1 + init_amplitude), or a steady value
+    chi_hat, chi_tilde, at the ends of their ranges), a stress ratio s/p of a
+    thousand, and a strain of 1e15 (where a double no longer resolves a step of
+    strain 0.1; a master may step an FMU beyond any ``strain_end``)."""
+    r = registry.REGISTRY
+    chi = max(float(r["chi_init"].maximum) * (1.0 + float(r["init_amplitude"].maximum)),
+              2.0 * float(r["chi_init"].maximum), float(r["chi_hat"].maximum), float(r["chi_tilde"].maximum))
+    return chi, 1e3, 1e15
+
+
+def _check_layer_state(saved: Any, params: Mapping[str, Any]) -> None:
+    """Refuse a saved layer state that no run of these parameters produces
+    (``ValueError`` naming the part): non-finite values, a compactivity not
+    in (0, bound], an absurd stress ratio or strain, a time or next step that
+    is not a positive finite number, inputs outside the registry's ranges."""
+    chi_max, mu_max, strain_max = _bounds()
+    x = np.asarray(saved.x, dtype=float)
+    n = int(params["n_cells"])
+    if not np.all(np.isfinite(x)):
+        raise ValueError("the layer state has values that are not finite")
+    if x.shape == (n + 3,):
+        chi = x[:n]
+        if not (np.all(chi > 0.0) and np.all(chi <= chi_max)):
+            raise ValueError(f"the layer state's compactivity ranges over [{chi.min()!r}, {chi.max()!r}], "
+                             f"outside (0, {chi_max:g}]")
+        if not abs(x[n]) <= mu_max:
+            raise ValueError(f"the layer state's stress ratio {x[n]!r} is beyond {mu_max:g}")
+        if not (abs(x[n + 1]) <= strain_max and abs(x[n + 2]) <= strain_max):
+            raise ValueError(f"the layer state's strains {x[n + 1]!r}, {x[n + 2]!r} are beyond "
+                             f"{strain_max:g}")
+    if not (math.isfinite(saved.time) and saved.time >= 0.0):
+        raise ValueError(f"the layer's time {saved.time!r} s is not a finite number >= 0")
+    if saved.next_step is not None and not (math.isfinite(saved.next_step) and saved.next_step > 0.0):
+        raise ValueError(f"the integrator's next step {saved.next_step!r} s is not positive")
+    for name in INPUTS:
+        registry.REGISTRY[name].validate(getattr(saved, name))
