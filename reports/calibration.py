@@ -41,14 +41,18 @@ def variants() -> list[Variant]:
     out = [Variant(CALIBRATED, CALIBRATED, {}, "the calibrated preset"),
            Variant("table1", "table1", {}, "Table I as printed")]
     for name in PRESETS[CALIBRATED]:
-        out.append(Variant(f"revert {name}", CALIBRATED, {name: REGISTRY[name].default},
-                           f"calibrated with `{name}` back at Table I's {REGISTRY[name].default:g}"))
+        default = REGISTRY[name].default
+        shown = format(default, "g") if isinstance(default, float) else str(default)
+        out.append(Variant(f"revert {name}", CALIBRATED, {name: default},
+                           f"calibrated with `{name}` back at the registry's {shown}"))
     out += [
         Variant("B=0.37", CALIBRATED, {"A": REGISTRY["A"].default, "B": 0.37},
                 "alternative reading of Table I: B = 0.37 (exponent typo), A as printed, with the "
                 "calibrated initial state and machine"),
-        Variant("diffusion quadratic", CALIBRATED, {"diffusion_form": "quadratic"},
-                "interpretation option: diffusion D0 a^2 tau gdot_pl^2 (the summary equation's form)"),
+        *[Variant(f"diffusion {form}", CALIBRATED, {"diffusion_form": form},
+                  f"interpretation option: diffusion form {form} (docs/model.md)")
+          for form in ("linear", "quadratic") if form != PRESETS[CALIBRATED].get("diffusion_form",
+                                                                               REGISTRY["diffusion_form"].default)],
         Variant("diffusion none", CALIBRATED, {"diffusion_form": "none"},
                 "interpretation option: no compactivity diffusion"),
     ]
@@ -87,7 +91,7 @@ def markdown(res: Resolution, valid: list[Variant], verdicts: dict[str, list[cla
                 ", the scenarios' strains") + f"; {wall:.0f} s). Criteria: see claims.md.", "",
              "## The calibrated preset", ""]
     for name, value in PRESETS[CALIBRATED].items():
-        lines.append(f"- `{name}` = {value} (Table I: {REGISTRY[name].default:g}): "
+        lines.append(f"- `{name}` = {value} (registry: {REGISTRY[name].default}): "
                      f"{PRESET_REASONS[CALIBRATED].get(name, 'no reason given')}")
     lines += ["", "## Variants", ""]
     for v in valid:
