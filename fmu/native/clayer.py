@@ -198,7 +198,7 @@ class NativeIntegrator:
         times = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
         samples = np.empty((max(times.size, 1), n3))
         y = x0.copy()
-        fs, iv = np.empty(bdf.N_F), np.zeros(bdf.N_I, dtype=np.int64)
+        fs, iv = np.empty(bdf.N_F), np.zeros(32, dtype=np.int64)  # room for the C integrator's counters
         f.stzx_bdf_read(self._h, _ptr(fs), _ptr(iv))
         steps: list[tuple[float, float, float]] = []
         while iv[bdf.I_STATUS] == bdf.RUNNING:

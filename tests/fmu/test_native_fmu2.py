@@ -226,3 +226,55 @@ def test_native_fmu_refuses_bad_parameters_at_initialization(native):
             fmu.doStep(0.0, 1e-4)
         finally:
             slave.close()
+
+
+def test_native_fmu_state_carries_the_integrators_history_and_a_tampered_one_restarts(native):
+    """A state saved between communication points carries the integrator's history, so the
+    restored instance continues the same steps; a history that is not plausible (here an order
+    of 99) is not continued but the state is accepted and the layer restarts from it, exactly as
+    from a state saved without a history (continuation flag 0)."""
+    from fmu.pythonfmu.gouge_model import INPUTS
+    from stz_core.bdf import N_F
+
+    slave = host.load(native.gouge, "history", start={"n_cells": 6, "strain_rate": 100.0, "rho": 0.0})
+    fmu = slave.fmu
+    n3 = 6 + 3
+    # byte offsets of fmu_common.c's layout and gouge/model.c's model part
+    n_params, n_inputs = len(DEFAULTS), len(INPUTS)
+    model = 16 + 8 * (6 + 2 * n_params + n_inputs)
+    cont = model + 8 * (1 + n_params + 4 + n3)
+    order = cont + 8 * (4 + N_F)
+
+    def run_from(data: bytes) -> list[list[float]]:
+        state = fmu.deSerializeFMUstate(data)
+        fmu.setFMUstate(state)
+        fmu.freeFMUstate(state)
+        rows = []
+        for k in range(10):
+            fmu.doStep(t + k * 1e-4, 1e-4)
+            rows.append(slave.get_reals(OUTPUTS))
+        return rows
+
+    try:
+        t = 0.0
+        for _ in range(10):
+            fmu.doStep(t, 1e-4)
+            t += 1e-4
+        state = fmu.getFMUstate()
+        data = bytes(fmu.serializeFMUstate(state))
+        fmu.freeFMUstate(state)
+        uninterrupted = []
+        for k in range(10):
+            fmu.doStep(t + k * 1e-4, 1e-4)
+            uninterrupted.append(slave.get_reals(OUTPUTS))
+        assert np.frombuffer(data[cont:cont + 8], dtype=float)[0] == 1.0  # it continues
+        assert run_from(data) == uninterrupted
+        restart = data[:cont] + np.array([0.0]).tobytes() + data[cont + 8:]
+        tampered = data[:order] + np.array([99.0]).tobytes() + data[order + 8:]
+        fresh = run_from(restart)
+        assert run_from(tampered) == fresh
+        # a restart agrees with the continued steps to the solver's tolerance
+        np.testing.assert_allclose(np.array(fresh)[:, 0], np.array(uninterrupted)[:, 0], rtol=1e-6)
+        assert not slave.messages("error")
+    finally:
+        slave.close()

@@ -222,6 +222,10 @@ static void dense(const stz_bdf *b, int order, double t, double h, double t_eval
     }
 }
 
+void stz_bdf_dense(const stz_bdf *b, double t_eval, double *out) {
+    dense(b, (int)b->iv[STZ_I_ORDER], b->fs[STZ_F_T], b->fs[STZ_F_H], t_eval, out);
+}
+
 /* numba's float ** int (exponentiation by squaring) */
 static double int_power(double a, int e) {
     double r = 1.0;
@@ -443,6 +447,8 @@ long stz_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eva
                 k_e += 1;
             }
             iv[STZ_I_KEVAL] = k_e;
+            if (iv[STZ_I_EVAL_STOP] == 1 && k_e >= n_eval)
+                iv[STZ_I_STATUS] = STZ_BDF_FINISHED; /* every requested time passed (no t_bound) */
         }
     }
     return taken;

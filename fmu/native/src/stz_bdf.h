@@ -23,7 +23,7 @@ enum { STZ_F_T, STZ_F_H, STZ_F_TOLD, STZ_F_TBOUND, STZ_F_RTOL, STZ_F_ATOL, STZ_F
        STZ_F_GS, STZ_F_TG, STZ_F_R0, STZ_F_RS, STZ_N_F };
 /* integer state iv (bdf.I_*) */
 enum { STZ_I_ORDER, STZ_I_NEQ, STZ_I_LU, STZ_I_STATUS, STZ_I_NFEV, STZ_I_NJEV, STZ_I_NLU, STZ_I_NSTEPS,
-       STZ_I_KEVAL, STZ_I_JAC_STALE, STZ_N_I };
+       STZ_I_KEVAL, STZ_I_JAC_STALE, STZ_I_EVAL_STOP, STZ_N_I };
 /* status values */
 #define STZ_BDF_RUNNING 0
 #define STZ_BDF_FINISHED 1
@@ -59,7 +59,11 @@ void stz_bdf_copy_state(stz_bdf *dst, const stz_bdf *src);
 void stz_bdf_init(stz_bdf *b, const double *x0, double t0, double t_bound, double first_step, double rtol,
                   double atol, const double inputs[5], const double *c);
 
-/* Take up to max_steps steps (bdf.steps), filling samples[k * n3 ..] by dense output for
+/* The state at t_eval by the dense output of the last step (bdf._dense). */
+void stz_bdf_dense(const stz_bdf *b, double t_eval, double *out);
+
+/* Take up to max_steps steps (bdf.steps); with iv[STZ_I_EVAL_STOP] = 1 the integration
+ * finishes once every t_eval has been passed (the stepper's mode, no end time), filling samples[k * n3 ..] by dense output for
  * every t_eval[k] passed; y receives the state after the last accepted step. */
 long stz_bdf_steps(stz_bdf *b, const double *c, const double *t_eval, long n_eval, double *samples,
                    long max_steps, double *y);

@@ -134,10 +134,54 @@ static int check_input(int index, double value, char *msg, size_t len) {
     return -1;
 }
 
-int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len) {
+/* CompiledIntegrator._ahead: step (unless already past it) to the stepper's target time and
+ * put the state there, by dense output, into L->x_new; before holds the work counters
+ * (nfev, njev, nlu, nsteps) at the start of this integration. */
+static int ahead(stz_layer *L, long budget, const long before[4], char *msg, size_t len) {
+    stz_bdf *b = &L->bdf;
     int n3 = L->n + 3, i;
-    long budget;
-    double inputs[5], first;
+    double target = L->target, *y = b->tmp; /* init's scratch, free after it */
+    if (b->fs[STZ_F_T] < target) {
+        if (b->iv[STZ_I_STATUS] != STZ_BDF_NOT_FINITE) b->iv[STZ_I_STATUS] = STZ_BDF_RUNNING;
+        b->iv[STZ_I_KEVAL] = 0;
+        memcpy(y, b->D, sizeof(double) * n3);
+        while (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) {
+            long done = b->iv[STZ_I_NSTEPS] - before[3];
+            if (done >= budget) {
+                snprintf(msg, len, "integration stopped: the step budget of %ld steps is spent at t = %.6g s "
+                                   "of %.6g s (step size %.3g s)", budget, b->fs[STZ_F_T], target,
+                         b->fs[STZ_F_H]);
+                return STZ_SOLVER_ERROR;
+            }
+            stz_bdf_steps(b, L->c, &target, 1, L->x_new, budget - done, y);
+        }
+        for (i = 0; i < 4; i++) L->counters[i] += b->iv[STZ_I_NFEV + i] - before[i];
+        if (b->iv[STZ_I_STATUS] == STZ_BDF_NOT_FINITE) {
+            snprintf(msg, len, "integrator failed at t = %.6g s: the right-hand side is not finite",
+                     b->fs[STZ_F_T]);
+            return STZ_SOLVER_ERROR;
+        }
+        if (b->iv[STZ_I_STATUS] == STZ_BDF_TOO_SMALL_STEP) {
+            snprintf(msg, len, "integrator failed at t = %.6g s: Required step size is less than spacing "
+                               "between numbers.", b->fs[STZ_F_T]);
+            return STZ_SOLVER_ERROR;
+        }
+        for (i = 0; i < n3; i++)
+            if (!isfinite(y[i])) {
+                snprintf(msg, len, "integrator produced a non-finite state at t = %.6g s", target);
+                return STZ_SOLVER_ERROR;
+            }
+        if (b->iv[STZ_I_KEVAL] < 1) memcpy(L->x_new, y, sizeof(double) * n3);
+        return STZ_OK;
+    }
+    stz_bdf_dense(b, target, L->x_new); /* already stepped past the target: dense output alone */
+    return STZ_OK;
+}
+
+int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len) {
+    static const long zero[4] = {0, 0, 0, 0};
+    long before[4], budget;
+    int continues = L->continues, status;
     stz_bdf *b = &L->bdf;
     if (!(isfinite(dt) && dt > 0.0)) {
         snprintf(msg, len, "step size dt = %.17g must be a positive finite number", dt);
@@ -145,42 +189,28 @@ int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, c
     }
     if (check_input(STZP_strain_rate, strain_rate, msg, len) || check_input(STZP_rho, rho, msg, len))
         return STZ_BAD_INPUT;
-    /* constant inputs: the system is autonomous, integrated on [0, dt] */
-    inputs[0] = strain_rate;
-    inputs[1] = 0.0;
-    inputs[2] = 0.0;
-    inputs[3] = rho;
-    inputs[4] = 0.0;
-    first = L->next_step > 0.0 ? (L->next_step < dt ? L->next_step : dt) : -1.0;
     budget = step_budget(fabs(strain_rate) * dt);
-    stz_bdf_init(b, L->x, 0.0, dt, first, L->rtol, L->atol, inputs, L->c);
-    memcpy(L->x_new, L->x, sizeof(double) * n3);
-    if (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) stz_bdf_steps(b, L->c, NULL, 0, NULL, budget, L->x_new);
-    L->counters[0] += b->iv[STZ_I_NFEV];
-    L->counters[1] += b->iv[STZ_I_NJEV];
-    L->counters[2] += b->iv[STZ_I_NLU];
-    L->counters[3] += b->iv[STZ_I_NSTEPS];
-    if (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) {
-        snprintf(msg, len, "integration stopped: the step budget of %ld steps is spent at t = %.6g s of %.6g s "
-                           "(step size %.3g s)", budget, b->fs[STZ_F_T], dt, b->fs[STZ_F_H]);
-        return STZ_SOLVER_ERROR;
+    L->continues = 0;
+    if (continues && strain_rate == L->held_strain_rate && rho == L->held_rho) {
+        /* CompiledIntegrator.resume: the same steps on, to the next point */
+        int i;
+        for (i = 0; i < 4; i++) before[i] = b->iv[STZ_I_NFEV + i];
+        L->target = L->target + dt;
+        status = ahead(L, budget, before, msg, len);
+    } else {
+        /* CompiledIntegrator.stepper: afresh from the state, time 0, no end time */
+        double inputs[5] = {strain_rate, 0.0, 0.0, rho, 0.0};
+        double first = L->next_step > 0.0 ? (L->next_step < dt ? L->next_step : dt) : -1.0;
+        stz_bdf_init(b, L->x, 0.0, INFINITY, first, L->rtol, L->atol, inputs, L->c);
+        b->iv[STZ_I_EVAL_STOP] = 1;
+        L->target = dt;
+        status = ahead(L, budget, zero, msg, len);
     }
-    if (b->iv[STZ_I_STATUS] == STZ_BDF_NOT_FINITE) {
-        snprintf(msg, len, "integrator failed at t = 0 s: the right-hand side is not finite");
-        return STZ_SOLVER_ERROR;
-    }
-    if (b->iv[STZ_I_STATUS] == STZ_BDF_TOO_SMALL_STEP) {
-        snprintf(msg, len, "integrator failed at t = %.6g s: Required step size is less than spacing "
-                           "between numbers.", b->fs[STZ_F_T]);
-        return STZ_SOLVER_ERROR;
-    }
-    for (i = 0; i < n3; i++) {
-        if (!isfinite(L->x_new[i])) {
-            snprintf(msg, len, "integrator produced a non-finite state at t = %.6g s", dt);
-            return STZ_SOLVER_ERROR;
-        }
-    }
-    memcpy(L->x, L->x_new, sizeof(double) * n3);
+    if (status != STZ_OK) return status; /* the state unchanged; the next advance starts afresh */
+    L->continues = 1;
+    L->held_strain_rate = strain_rate;
+    L->held_rho = rho;
+    memcpy(L->x, L->x_new, sizeof(double) * (L->n + 3));
     L->next_step = b->fs[STZ_F_H];
     L->time += dt;
     L->strain_rate = strain_rate;

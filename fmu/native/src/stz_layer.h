@@ -35,6 +35,11 @@ typedef struct {
     double *gpl;        /* n plastic rates */
     double *y;          /* n cell centres */
     long counters[4];   /* nfev, njev, nlu, nsteps */
+    /* the stepper's continuation (GougeLayer.advance): while continues, the integrator holds the
+     * history of the last advance, under inputs (held_strain_rate, held_rho), and has reached
+     * the stepper's time target; the next advance under the same inputs continues it */
+    int continues;
+    double held_strain_rate, held_rho, target;
     stz_bdf bdf;
     double *x_new;      /* n + 3 scratch */
     double *w;          /* 4 n scratch */

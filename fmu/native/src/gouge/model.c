@@ -175,10 +175,64 @@ size_t model_array(fmu_instance *c, int index, const double **data) {
     }
 }
 
-/* model part of a state: n, the layer's parameters, time, next step, inputs last held, x */
+/* model part of a state: n, the layer's parameters, time, next step, inputs last held, x; then
+ * the stepper's continuation (whether it continues, the inputs it holds, its target time) and
+ * the integrator's history (fs, iv, D, jac, lu, ipiv), so that a restored state continues the
+ * same steps (layer.LayerState.history) */
 #define HEAD (1 + STZP_COUNT + 4)
+#define CONT 4
 
-size_t model_state_size(fmu_instance *c) { return HEAD + (size_t)G->layer.n + 3; }
+static size_t history_size(int n) {
+    return (size_t)STZ_N_F + STZ_N_I + (size_t)STZ_BDF_ROWS * (n + 3) + 13 * (size_t)(n + 1) + (size_t)n;
+}
+
+size_t model_state_size(fmu_instance *c) {
+    int n = G->layer.n;
+    return HEAD + (size_t)n + 3 + CONT + history_size(n);
+}
+
+static void save_history(const stz_bdf *b, double *p) {
+    int n = b->n, m = n + 1, i;
+    for (i = 0; i < STZ_N_F; i++) *p++ = b->fs[i];
+    for (i = 0; i < STZ_N_I; i++) *p++ = (double)b->iv[i];
+    for (i = 0; i < STZ_BDF_ROWS * b->n3; i++) *p++ = b->D[i];
+    for (i = 0; i < 6 * m; i++) *p++ = b->jac[i];
+    for (i = 0; i < 7 * m; i++) *p++ = b->lu[i];
+    for (i = 0; i < n; i++) *p++ = (double)b->ipiv[i];
+}
+
+/* CompiledIntegrator._plausible: whether a saved history (after the stepper's target) can be
+ * continued safely and is one of this layer's integrator under the state's inputs: finite
+ * values, the stepper's mode, this tolerance, an order of 1-5, row interchanges in range. */
+static int plausible(const double *cont, const stz_layer *L) {
+    const double *fs = cont + CONT, *iv = fs + STZ_N_F;
+    const double *D = iv + STZ_N_I, *ipiv = D + STZ_BDF_ROWS * (L->n + 3) + 13 * (L->n + 1);
+    int n = L->n, i;
+    if (!isfinite(cont[3])) return 0;
+    for (i = 0; i < STZ_N_F; i++)
+        if (i != STZ_F_TBOUND && !isfinite(fs[i])) return 0;
+    for (i = 0; i < STZ_N_I; i++)
+        if (iv[i] != floor(iv[i]) || !(fabs(iv[i]) < 1e15)) return 0;
+    for (i = 0; i < STZ_BDF_ROWS * (n + 3) + 13 * (n + 1); i++)
+        if (!isfinite(D[i])) return 0; /* D, jac and lu */
+    for (i = 0; i < n; i++)
+        if (!(ipiv[i] == i || ipiv[i] == i + 1)) return 0;
+    return iv[STZ_I_ORDER] >= 1 && iv[STZ_I_ORDER] <= STZ_BDF_MAX_ORDER && iv[STZ_I_NEQ] >= 0 &&
+           (iv[STZ_I_LU] == 0 || iv[STZ_I_LU] == 1) && iv[STZ_I_EVAL_STOP] == 1 && iv[STZ_I_KEVAL] >= 0 &&
+           fs[STZ_F_TBOUND] == INFINITY && ipiv[n - 1] == n - 1 && fs[STZ_F_H] > 0.0 &&
+           fs[STZ_F_RTOL] == L->rtol && fs[STZ_F_ATOL] == L->atol && fs[STZ_F_G0] == L->strain_rate &&
+           fs[STZ_F_GS] == 0.0 && fs[STZ_F_R0] == L->rho && fs[STZ_F_RS] == 0.0;
+}
+
+static void load_history(stz_bdf *b, const double *p) {
+    int n = b->n, m = n + 1, i;
+    for (i = 0; i < STZ_N_F; i++) b->fs[i] = *p++;
+    for (i = 0; i < STZ_N_I; i++) b->iv[i] = (long)*p++;
+    for (i = 0; i < STZ_BDF_ROWS * b->n3; i++) b->D[i] = *p++;
+    for (i = 0; i < 6 * m; i++) b->jac[i] = *p++;
+    for (i = 0; i < 7 * m; i++) b->lu[i] = *p++;
+    for (i = 0; i < n; i++) b->ipiv[i] = (long)*p++;
+}
 
 void model_state_save(fmu_instance *c, double *buf) {
     stz_layer *L = &G->layer;
@@ -189,6 +243,12 @@ void model_state_save(fmu_instance *c, double *buf) {
     buf[3 + STZP_COUNT] = L->strain_rate;
     buf[4 + STZP_COUNT] = L->rho;
     memcpy(buf + HEAD, L->x, sizeof(double) * (L->n + 3));
+    buf += HEAD + L->n + 3;
+    buf[0] = L->continues;
+    buf[1] = L->held_strain_rate;
+    buf[2] = L->held_rho;
+    buf[3] = L->target;
+    save_history(&L->bdf, buf + CONT);
 }
 
 int model_state_prepare(fmu_instance *c, const double *buf, size_t n, void **prepared, char *msg, size_t len) {
@@ -197,7 +257,7 @@ int model_state_prepare(fmu_instance *c, const double *buf, size_t n, void **pre
     int i;
     size_t k;
     if (n < HEAD || !(buf[0] >= 3 && buf[0] <= STZ_PARAMS[STZP_n_cells].max) || buf[0] != floor(buf[0]) ||
-        n != HEAD + (size_t)buf[0] + 3 || p[STZP_n_cells] != buf[0]) {
+        n != HEAD + (size_t)buf[0] + 3 + CONT + history_size((int)buf[0]) || p[STZP_n_cells] != buf[0]) {
         snprintf(msg, len, "the layer's part of the state does not match its grid");
         return -1;
     }
@@ -214,7 +274,7 @@ int model_state_prepare(fmu_instance *c, const double *buf, size_t n, void **pre
         }
     }
     if (consistent(p, msg, len)) return -1;
-    for (k = HEAD - 4; k < n; k++)
+    for (k = HEAD - 4; k < HEAD + (size_t)buf[0] + 3; k++)
         if (!isfinite(buf[k])) {
             snprintf(msg, len, "the layer state has values that are not finite");
             return -1;
@@ -234,6 +294,16 @@ int model_state_prepare(fmu_instance *c, const double *buf, size_t n, void **pre
     L->strain_rate = buf[3 + STZP_COUNT];
     L->rho = buf[4 + STZP_COUNT];
     memcpy(L->x, buf + HEAD, sizeof(double) * (L->n + 3));
+    {
+        /* the integrator's history is continued only if it is plausible (layer.GougeLayer.set_state):
+         * otherwise the next advance restarts from the state */
+        const double *cont = buf + HEAD + L->n + 3;
+        L->continues = cont[0] == 1.0 && plausible(cont, L);
+        L->held_strain_rate = L->strain_rate;
+        L->held_rho = L->rho;
+        L->target = cont[3];
+        if (L->continues) load_history(&L->bdf, cont + CONT);
+    }
     stz_layer_update_outputs(L);
     *prepared = L;
     return 0;
