@@ -53,11 +53,14 @@ def test_right_hand_side_is_finite_and_the_references_at_subnormal_rho(rho):
         assert np.allclose(out, ref, rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.parametrize("engine", ["compiled", "scipy"])
 @pytest.mark.parametrize("rho", [1e-320, 1e-309])
-def test_subnormal_rho_runs_as_no_vibration(rho):
-    """The run of the issue finishes, and a subnormal rho is no vibration to within rounding."""
-    a = _run({"rho": rho})
-    b = _run({"rho": 0.0})
+def test_subnormal_rho_runs_as_no_vibration(rho, engine):
+    """The run of the issue finishes with either engine (the scipy engine's complex-step
+    Jacobian met exp(-inf + i inf) = nan where q^2 / rho overflows: "Factor is exactly
+    singular"), and a subnormal rho is no vibration to within rounding."""
+    a = _run({"rho": rho, "engine": engine})
+    b = _run({"rho": 0.0, "engine": engine})
     assert np.allclose(a["shear_stress"], b["shear_stress"], rtol=1e-12, atol=0.0)
 
 
@@ -180,16 +183,16 @@ def test_signals_end_a_long_compiled_run_promptly(tmp_path, sig, code):
         assert proc.poll() is None
         t0 = time.perf_counter()
         proc.send_signal(sig)
-        proc.wait(timeout=10)
+        err = proc.communicate(timeout=10)[1]  # reads and closes both pipes
         elapsed = time.perf_counter() - t0
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.wait()
+            proc.communicate()
     assert proc.returncode == code
     assert elapsed < 5.0
     assert not out.exists()
-    assert "Traceback" not in proc.stderr.read()
+    assert "Traceback" not in err
 
 
 def test_progress_is_called_often_on_a_crawling_run_and_cancels_it():
