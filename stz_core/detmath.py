@@ -275,6 +275,16 @@ def tanh(x: float) -> float:
 
 
 @register_jitable
+def cosh(x: float) -> float:
+    """cosh(x) = (e^|x| + 1/e^|x|) / 2 from :func:`exp` (within 1.1 ulp measured; inf beyond
+    |x| = 709.78, where e^|x| overflows, a little before cosh itself does).  Used for the
+    initial profile (:func:`stz_core.grid.initial_chi`), whose sech would otherwise be
+    numpy's, and numpy's cosh picks its code by processor."""
+    e = exp(abs(x))
+    return 0.5 * (e + 1.0 / e)
+
+
+@register_jitable
 def log(x: float) -> float:
     """Natural logarithm (fdlibm's e_log.c, with the exponent and mantissa taken apart by
     ``frexp``, which is exact): x = 2^k (1 + f), sqrt(2)/2 <= 1 + f < sqrt(2),

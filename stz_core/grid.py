@@ -27,8 +27,14 @@ class Grid:
 
 
 def initial_chi(grid: Grid, chi_init: float, k: float, amplitude: float = 1.0) -> np.ndarray:
-    """chi(y, 0) = chi_i (1 + amplitude sech(k y / L)) (eq. chi_init; amplitude 1 in the paper)."""
-    return chi_init * (1.0 + amplitude / np.cosh(k * grid.y / grid.thickness))
+    """chi(y, 0) = chi_i (1 + amplitude sech(k y / L)) (eq. chi_init; amplitude 1 in the paper),
+    with the engine's own cosh (:func:`stz_core.detmath.cosh`), so that the initial state has the
+    same bits on every machine."""
+    from .detmath import cosh
+
+    u = k * grid.y / grid.thickness
+    sech = np.array([1.0 / cosh(float(v)) for v in u])
+    return chi_init * (1.0 + amplitude * sech)
 
 
 def face_diffusivity(gdot_pl: Any, form: str, D0a2: float, tau: float) -> Any:

@@ -38,6 +38,9 @@ def _exact(name: str, x: float) -> Decimal:
             return (e - 1) / (e + 1)
         if name == "log":
             return d.ln()
+        if name == "cosh":
+            e = d.exp()
+            return (e + 1 / e) / 2
     raise ValueError(name)
 
 
@@ -67,10 +70,12 @@ RANGES = {
                             -(10.0 ** RNG.uniform(-320, 0.3, 400)), np.nextafter([1.0, 19.1], 0.0)]),
     "log": np.concatenate([10.0 ** RNG.uniform(-307, 308, 2000), RNG.uniform(0.5, 2.0, 1500),
                            RNG.uniform(0.0, 1e-309, 200), [SUB, TINY, 1.0, 2.0, 1e308]]),
+    "cosh": np.concatenate([RNG.uniform(-709.7, 709.7, 2000), RNG.uniform(-3.0, 3.0, 1500),
+                            RNG.normal(0.0, 1e-7, 200), [0.0, -0.0, 1e-300, 20.0, 709.78]]),
 }
 #: Bounds of the error in ulp (the measured maxima are stated in detmath's docstring and in
 #: docs/model.md; fdlibm's own tanh reaches 2 ulp below |x| = 1).
-BOUNDS = {"exp": 1.0, "expm1": 1.0, "tanh": 1.4, "log": 1.0}
+BOUNDS = {"exp": 1.0, "expm1": 1.0, "tanh": 1.4, "log": 1.0, "cosh": 1.5}
 
 
 @pytest.mark.parametrize("name", sorted(RANGES))

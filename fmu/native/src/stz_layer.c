@@ -7,9 +7,8 @@
 #include "stz_layer.h"
 #include "stz_math.h"
 
-/* cosh(x) = (e^|x| + e^-|x|) / 2 with the layer's own exp: the same bits on every machine.
- * (The core takes numpy's cosh for the initial profile, whose last bit depends on the
- * processor numpy runs on; the two agree to about an ulp.) */
+/* cosh(x) = (e^|x| + 1/e^|x|) / 2 with the layer's own exp: the same bits on every machine
+ * (detmath.cosh, which the core's initial profile uses, grid.initial_chi). */
 static double cosh_det(double x) {
     double e = stz_exp(fabs(x));
     return 0.5 * (e + 1.0 / e);
