@@ -125,13 +125,19 @@ def test_a_symmetric_field_stays_symmetric_about_the_layer_centre(scenario: str,
     assert asym.max() < 1e-12 * np.abs(chi).max(), asym.max()
 
 
-def test_the_wall_cells_of_the_readable_and_compiled_forms_agree_near_the_walls() -> None:
+@pytest.mark.parametrize("form", FORMS)
+def test_the_wall_cells_of_the_readable_and_compiled_forms_agree_near_the_walls(form: str) -> None:
     """A field with its steepest gradient at a wall: the compiled diffusion term
-    in the two wall cells equals the readable form's."""
-    m = mdl.Model.from_params(resolve("calibrated", {"n_cells": 30}))
+    in the two cells next to each wall equals the readable form's."""
+    m = mdl.Model.from_params(resolve("calibrated", {"n_cells": 30, "diffusion_form": form,
+                                                     "D0": 1.0 if form == "linear" else 1e3}))
     y = m.grid.y
     chi = 0.2 + 0.08 * ((y - y[0]) / (y[-1] - y[0])) ** 3
     x = _state(m, chi, mu=0.45)
     d_kernel, g = _diffusion_part_of_the_kernel(m, x, 100.0, 5e-2)
-    d_ref = diffusion(chi, face_diffusivity(g, "linear", m.D0a2, m.tau), m.grid.dy)
-    np.testing.assert_allclose(d_kernel[[0, 1, -2, -1]], d_ref[[0, 1, -2, -1]], rtol=1e-9)
+    d_ref = diffusion(chi, face_diffusivity(g, form, m.D0a2, m.tau), m.grid.dy)
+    local = np.abs(mdl.rhs(m, x, 100.0, 5e-2)[: m.n] - d_ref).max()
+    idx = [0, 1, -2, -1]
+    assert np.abs(d_ref[idx]).max() > 1e-3 * local  # the wall terms are not lost in the local rates
+    eps = np.finfo(float).eps
+    np.testing.assert_allclose(d_kernel[idx], d_ref[idx], rtol=1e-9, atol=10 * eps * local)

@@ -48,7 +48,7 @@ def test_run_figures_name_the_preset_and_the_parameters_that_matter(tmp_path: Pa
         text = _svg_text(out / f"{name}.svg")
         assert "r100-frictional-unvibrated" in text
         assert "preset calibrated" in text and "p = 40 MPa" in text and "imposed rate 100/s" in text
-        assert "N = 30" in text and f"k = {k:.3g}".replace("e+0", "e") in text
+        assert "N = 30" in text and f"k = {k:.4g}".replace("e+0", "e") in text
         assert "rho* 0.0005 at strain 0.1-0.3" in text
         # what differs from the scenario under its preset: the grid, the strain and B
         assert "n_cells = 30" in text and "strain_end = 0.4" in text and "B = 1.5" in text
