@@ -17,8 +17,6 @@ from fmu.hosts.host3 import load3
 from stz_core.registry import resolve
 
 DT = 1e-4
-#: Outputs computed from the cells' plastic rates.
-RATE_OUTPUTS = ("localization_fraction", "band_width", "mean_plastic_strain_rate", "plastic_strain_rate")
 
 
 @pytest.fixture(scope="module")
@@ -67,10 +65,7 @@ def test_native_fmu3_steps_like_the_core_and_the_pythonfmu3_fmu(native3, fmu3, r
         np.testing.assert_array_equal(y, ref["y"])
         for name, values in rows.items():
             r = ref[name]
-            # the core's outputs take the plastic rates from the numpy reference, the C layer from the
-            # kernels' formulas: below yield those agree only to the rounding of the creep T - m
-            rtol = 1e-6 if name in RATE_OUTPUTS else 1e-9
-            np.testing.assert_allclose(np.array(values), r, rtol=rtol, atol=1e-9 * np.abs(r).max(),
+            np.testing.assert_allclose(np.array(values), r, rtol=1e-9, atol=1e-9 * np.abs(r).max(),
                                        err_msg=name)
         got[path.name] = rows
     assert got["StzGouge3.fmu"]["shear_stress"][-1] > got["StzGouge3.fmu"]["shear_stress"][1] > 0.0

@@ -169,9 +169,6 @@ def test_generated_c_presets_equal_the_registry_presets(lib):
     assert seen == {k: dict(v) for k, v in PRESETS.items()}
 
 
-#: Outputs computed from the cells' plastic rates.
-RATE_OUTPUTS = ("localization_fraction", "band_width", "mean_plastic_strain_rate")
-
 RUNS = {
     "r10-frictional": ({"n_cells": 10}, [(100.0, 0.0)] * 200),
     "r100-vibrated": ({"n_cells": 24}, [(100.0, 5e-4)] * 200),
@@ -195,13 +192,8 @@ def test_c_stepper_takes_the_compiled_engines_steps(lib, run):
         got = native.advance(1e-4, g, r)
         for name in OUTPUT_NAMES:
             want = getattr(o, name)
-            if name in RATE_OUTPUTS:
-                # GougeLayer takes the plastic rates from the numpy reference, the C layer from
-                # the kernels' formulas; below yield the creep is a difference of nearly equal
-                # numbers, so these outputs agree to the rounding of that difference only
-                assert got[name] == pytest.approx(want, rel=1e-6, abs=1e-9 * abs(g)), name
-            else:
-                assert got[name] == pytest.approx(want, rel=1e-9, abs=1e-15), name
+            # the core's outputs come from the compiled twins too (kernels.layer_outputs)
+            assert got[name] == pytest.approx(want, rel=1e-9, abs=1e-15), name
     state = native.read()
     c = core.counters
     assert list(state["counters"]) == [c.nfev, c.njev, c.nlu, c.nsteps]
