@@ -95,9 +95,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
+#: Exit statuses of an interrupted command (SIGINT, SIGTERM).
+INTERRUPTED = (130, 143)
+
+
+def console_main() -> None:
+    """The ``stz`` console script: :func:`main`, then the process's exit.  An interrupted
+    command has already removed its temporary files when :func:`main` returns, so it ends
+    at once (``os._exit`` after flushing), without the interpreter's shutdown, which with
+    numba and matplotlib loaded takes about a second: Ctrl-C and SIGTERM end the process
+    within a fraction of a second, as docs/reliability.md states."""
+    status = main()
+    if status in INTERRUPTED:
+        import os
+
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    # ``python -m stz_core.cli`` runs this file as ``__main__``: call the imported module's main,
-    # so that the plug-ins' ``stz_core.cli.CLIError`` is the class caught there
+    # ``python -m stz_core.cli`` runs this file as ``__main__``: call the imported module's
+    # entry point, so that the plug-ins' ``stz_core.cli.CLIError`` is the class caught there
     from . import cli as _cli
 
-    sys.exit(_cli.main())
+    _cli.console_main()
