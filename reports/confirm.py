@@ -5,7 +5,8 @@ tolerance.  The report evaluates every claim at the registry's grid and default
 tolerance (and re-runs the two stick-slip scenarios of D2 and D3 at twice the
 grid and a tighter tolerance inside those criteria); this study evaluates *all*
 claims again with every run at twice the grid, and again at a tenth of the
-default tolerance, and says which verdicts hold.  Run ``python -m
+default tolerance, and says which verdicts hold.  The report's own setting is evaluated with
+its rounding-size perturbations, as in claims.md (INDETERMINATE verdicts).  Run ``python -m
 reports.confirm [--preset NAME] [--out FILE]`` (default ``reports/confirmation.md``).
 """
 
@@ -89,7 +90,11 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{label}: runs {k}/{n}", file=sys.stderr, flush=True)
 
         extra = {label: {"preset": args.preset, "overrides": over}}
-        ev = gather([], res, workers=args.workers, extra=extra, on_done=progress, convergence=False)[label]
+        # the report's own setting with its rounding-size perturbations (as claims.md: INDETERMINATE
+        # verdicts), the finer grid and the tighter tolerance without
+        first = label == variants(args.preset)[0][0]
+        ev = gather([], res, workers=args.workers, extra=extra, on_done=progress, convergence=False,
+                    perturb=first)[label]
         verdicts[label] = claims.evaluate(ev)
         events[label] = {name: ev.runs[name].diagnostics.stick_slip_events for name in EVENT_RUNS}
     text = markdown(args.preset, verdicts, events, time.perf_counter() - t0)
