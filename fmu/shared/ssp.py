@@ -95,15 +95,25 @@ def system_structure(stop_time: float, units: dict[str, dict[str, int]]) -> byte
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def stick_slip_choices() -> dict[str, str]:
+    """The calibrated preset's choice values that the stick-slip set cannot carry (fmpy's SSP
+    master sets no strings), at the registry's defaults: what the set's gouge runs with."""
+    from ._core import registry
+
+    return {k: str(registry.DEFAULTS[k]) for k, v in registry.PRESETS["calibrated"].items()
+            if isinstance(v, str) and k != "preset"}
+
+
 def stick_slip_parameters() -> dict[str, float | int | str]:
     """``component.variable`` -> value of the stick-slip set (see the module doc)."""
     from ..hosts.cosim import light_block, without_machine_spring
     from ._core import registry
 
-    # the FMU's preset is the default one already (and fmpy's SSP master sets no strings)
-    gouge = {k: v for k, v in without_machine_spring("calibrated").items() if k != "preset"}
+    # fmpy's SSP master sets no strings: the FMU's preset is the default one already, and the
+    # choices (the preset's diffusion form) keep their registry defaults (STICK_SLIP_CHOICES)
+    gouge = {k: v for k, v in without_machine_spring("calibrated").items() if not isinstance(v, str)}
     gouge.update(STICK_SLIP_GOUGE)
-    params = registry.resolve(preset="calibrated", overrides=STICK_SLIP_GOUGE)
+    params = registry.resolve(preset="calibrated", overrides={**STICK_SLIP_GOUGE, **stick_slip_choices()})
     loader = light_block(float(params["machine_stiffness"]), params, STICK_SLIP_STEP)
     loader["load_velocity"] = float(params["thickness"]) * STICK_SLIP_RATE
     return {**{f"gouge.{k}": v for k, v in gouge.items()}, **{f"loader.{k}": v for k, v in loader.items()}}

@@ -56,7 +56,13 @@ def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
 
-    from fmu.shared.ssp import STICK_SLIP_GOUGE, STICK_SLIP_RATE, STICK_SLIP_SSV, STICK_SLIP_STEP
+    from fmu.shared.ssp import (
+        STICK_SLIP_GOUGE,
+        STICK_SLIP_RATE,
+        STICK_SLIP_SSV,
+        STICK_SLIP_STEP,
+        stick_slip_choices,
+    )
 
     stop = 0.009  # load-point strain 0.9
     res = simulate_ssp(str(fmus.ssp), stop_time=stop, step_size=STICK_SLIP_STEP,
@@ -64,8 +70,8 @@ def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus):
     stress = res["gouge.shear_stress"]
     got = run_diagnostics(res["time"] * STICK_SLIP_RATE, stress, stress, stress)
     core = run(resolve(preset="calibrated", overrides={
-        **STICK_SLIP_GOUGE, "strain_rate": STICK_SLIP_RATE, "strain_end": STICK_SLIP_RATE * stop,
-        "output_interval": 1e-3})).diagnostics
+        **STICK_SLIP_GOUGE, **stick_slip_choices(), "strain_rate": STICK_SLIP_RATE,
+        "strain_end": STICK_SLIP_RATE * stop, "output_interval": 1e-3})).diagnostics
     assert core.stick_slip_events >= 3  # the premise
     assert got.stick_slip_events == core.stick_slip_events
     assert got.peak_stress == pytest.approx(core.peak_stress, rel=1e-3)
