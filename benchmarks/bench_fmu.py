@@ -33,10 +33,10 @@ import time
 from pathlib import Path
 
 from fmpy import extract
+from stz_fmu.build import build
+from stz_fmu.hosts import host
+from stz_fmu.pythonfmu.gouge_slave import OUTPUTS, fmu_parameters
 
-from fmu.build import build
-from fmu.hosts import host
-from fmu.pythonfmu.gouge_slave import OUTPUTS, fmu_parameters
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS
 from stz_core.scenarios import get

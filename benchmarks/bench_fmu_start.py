@@ -103,7 +103,7 @@ def main() -> None:
         root = Path(tmp)
         fmu = args.fmu
         if fmu is None:
-            from fmu.build import build
+            from stz_fmu.build import build
 
             t0 = time.perf_counter()
             fmu = build(root / "dist").gouge

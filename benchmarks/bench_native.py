@@ -15,7 +15,7 @@
    comparison, a fresh Python process with fmpy (which extracts the FMU itself).
 4. **Answers**: the 21 scenarios of both presets at their default tolerance,
    integrated by the C integrator (the native layer's BDF, through
-   :class:`fmu.native.clayer.NativeIntegrator`) and by the compiled engine.
+   :class:`stz_fmu.native.clayer.NativeIntegrator`) and by the compiled engine.
 
     python benchmarks/bench_native.py [--steps 300] [--repeats 5] [--starts 7] [--skip-scenarios]
 """
@@ -36,10 +36,10 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import read_model_description
+from stz_fmu.native.clayer import NativeIntegrator, NativeLib
+from stz_fmu.native.compile import CFLAGS, find_compiler
+from stz_fmu.native.pack import build_native
 
-from fmu.native.clayer import NativeIntegrator, NativeLib
-from fmu.native.compile import CFLAGS, find_compiler
-from fmu.native.pack import build_native
 from stz_core import layer as layer_module
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS

@@ -2,7 +2,7 @@
 for two side by side (e.g. before and after a change of the core).
 
 Each job runs as a fresh process (``python -m stz_core.cli report ...`` or
-``python -m reports.calibration ...``) with ``PYTHONPATH`` set to the tree,
+``python -m stz_reports.calibration ...``) with ``PYTHONPATH`` set to the tree,
 into a throw-away folder, so the repository's ``reports/`` is never written.
 Trees and repeats are interleaved (the order of the trees alternates), so that
 both see the same machine load; medians and the ratio of the medians are
@@ -35,7 +35,7 @@ def command(job: str, out: Path, workers: int) -> list[str]:
     if job.startswith("calibration"):
         doc = out / "doc.md"  # the full study updates a table in this document: an empty one here
         doc.write_text("")
-        return [sys.executable, "-m", "reports.calibration", "--workers", str(workers),
+        return [sys.executable, "-m", "stz_reports.calibration", "--workers", str(workers),
                 "--out", str(out / "calibration.md"), "--doc", str(doc)] + (
                     ["--quick"] if job == "calibration --quick" else [])
     args = [sys.executable, "-m", "stz_core.cli", "report", "--out", str(out / "report"),
@@ -64,7 +64,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--full", action="store_true", help="also one full `stz report` per tree (minutes)")
     ap.add_argument("--calibration", action="store_true",
-                    help="also `python -m reports.calibration --quick`, --repeats times per tree")
+                    help="also `python -m stz_reports.calibration --quick`, --repeats times per tree")
     ap.add_argument("--full-calibration", action="store_true",
                     help="also one full calibration study per tree (many minutes)")
     ap.add_argument("--skip-quick", action="store_true", help="leave out stz report --quick")

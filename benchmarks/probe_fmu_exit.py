@@ -7,7 +7,7 @@ normally (``sys.exit``, so the interpreter and then the C runtime run all their
 exit handlers).  A run counts as a crash if its exit status is not 0 (a signal
 such as SIGABRT from glibc's heap checks, or SIGSEGV, included).
 
-``--unguarded`` disables the FMUs' exit guard (``fmu.pythonfmu.shell.guard_process_exit``)
+``--unguarded`` disables the FMUs' exit guard (``stz_fmu.pythonfmu.shell.guard_process_exit``)
 in the child, to compare with the unprotected pythonfmu binary.  ``--valgrind``
 runs one child under valgrind's memcheck instead and counts the invalid memory
 accesses reported inside the FMU binaries (the exit-time use-after-free shows
@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = textwrap.dedent("""
     import math, sys, faulthandler
     faulthandler.enable()
-    from fmu.hosts import host
+    from stz_fmu.hosts import host
     gouge_path, loader_path, unguarded = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
     g = host.load(gouge_path, "gouge", {"n_cells": 20})
     b = host.load(loader_path, "loader", {"stiffness": 1e9, "block_mass": 1e3})
@@ -149,7 +149,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="stz_exit_probe_") as tmp:
         fmus = args.fmu_dir
         if fmus is None:
-            from fmu.build import build
+            from stz_fmu.build import build
 
             fmus = build(Path(tmp)).gouge.parent
         if args.valgrind:

@@ -3,7 +3,7 @@
 Runs StzGouge.fmu on SpringBlockLoader.fmu with the set ``resources/StickSlip.ssv``
 of the shipped SSP to a load-point strain of 0.9 (18000 steps of 5e-7 s) through
 
-* ``stz cosim``'s master (``fmu.hosts.cosim.cosimulate``: Gauss-Seidel, loader first, no lag), and
+* ``stz cosim``'s master (``stz_fmu.hosts.cosim.cosimulate``: Gauss-Seidel, loader first, no lag), and
 * fmpy's SSP master (``fmpy.ssp.simulation.simulate_ssp``: Jacobi, the gouge one step behind),
 
 and the core with the calibrated preset's own machine spring, and prints the peak stress,
@@ -37,10 +37,9 @@ def main() -> None:
     args = ap.parse_args()
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
-
-    from fmu.build import build
-    from fmu.hosts.cosim import cosimulate
-    from fmu.shared.ssp import (
+    from stz_fmu.build import build
+    from stz_fmu.hosts.cosim import cosimulate
+    from stz_fmu.shared.ssp import (
         SSP_NAME,
         STICK_SLIP_GOUGE,
         STICK_SLIP_RATE,
@@ -48,6 +47,7 @@ def main() -> None:
         STICK_SLIP_STEP,
         stick_slip_parameters,
     )
+
     from stz_core.registry import resolve
     from stz_core.run import run
 

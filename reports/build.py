@@ -75,12 +75,13 @@ def readme(res: Resolution, infos: dict[str, list[figures.FigureInfo]], passed: 
               "[claims.md](claims.md). Claims passed: "
               + ", ".join(f"`{p}` {passed[p]} of {total}" for p in infos) + ". "
               "How the calibrated preset was chosen, and how each verdict depends on each of its changes: "
-              "`docs/calibration.md` and `reports/calibration.md` (from `python -m reports.calibration`).",
+              "`docs/calibration.md` and `reports/calibration.md` "
+              "(from `python -m stz_reports.calibration`).",
               ""]
     if study:
         lines += ["## Calibration study", "",
                   "The joint search over the initial amplitude, the machine stiffness and the yield law "
-                  "(`python -m reports.study`): claims passed per point, and the share of the region in "
+                  "(`python -m stz_reports.study`): claims passed per point, and the share of the region in "
                   "which each claim passes, in [study.md](study.md).", "",
                   "![claims passed per point](study/region.png)", ""]
     lines += ["## Numbers in the figures' files", "",

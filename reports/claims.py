@@ -2,10 +2,10 @@
 
 A claim is the paper's statement paraphrased, the section it comes from, the
 criterion in words and a function that evaluates that criterion on the
-:class:`reports.runs.Evidence` of one preset, returning the measured value (as
+:class:`stz_reports.runs.Evidence` of one preset, returning the measured value (as
 text) and the verdict.  Every verdict in ``claims.md`` comes from here; none is
 written by hand.  The criteria use the pure functions of
-:mod:`reports.criteria` and the thresholds defined there.
+:mod:`stz_reports.criteria` and the thresholds defined there.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ class PremiseAbsentError(Exception):
 
 class UnderResolvedError(Exception):
     """A band claim on a run whose band is narrower than
-    :data:`reports.criteria.MIN_BAND_CELLS` cells: the grid, not the model, sets
+    :data:`stz_reports.criteria.MIN_BAND_CELLS` cells: the grid, not the model, sets
     the band there, so the claim is UNDER-RESOLVED at this grid (not reproduced)."""
 
 
@@ -148,7 +148,7 @@ def _early_peak(ev: Evidence, name: str, end: float = 1.0) -> float:
 def _require_resolved(ev: Evidence, names: Sequence[str], at: Sequence[float | None] | None = None) -> None:
     """Raise :class:`UnderResolvedError` if a run in ``names`` carries a band (fraction
     >= SOME_BAND where the claim reads it: at the end, or at the strains ``at``)
-    narrower than :data:`reports.criteria.MIN_BAND_CELLS` cells."""
+    narrower than :data:`stz_reports.criteria.MIN_BAND_CELLS` cells."""
     narrow = []
     for i, name in enumerate(names):
         cells, frac = _band_cells(ev, name, None if at is None else at[i])
@@ -783,7 +783,7 @@ def evaluate(ev: Evidence) -> list[Verdict]:
     """Every claim's verdict for one preset's evidence.
 
     With perturbed evidence (``ev.perturbed``, the same runs with one input
-    changed by a rounding-size factor, :data:`reports.criteria.PERTURBATIONS`),
+    changed by a rounding-size factor, :data:`stz_reports.criteria.PERTURBATIONS`),
     a verdict that differs under any of them is INDETERMINATE: it is set by
     rounding, not by the model, and counts as not reproduced."""
     base = _evaluate_once(ev)

@@ -1,7 +1,7 @@
 """The spring-block co-simulation figure, through the fmu package's co-simulation.
 
-The FMUs are built into a temporary folder with :func:`fmu.build.build` and run
-with :func:`fmu.hosts.cosim.cosimulate` (the ``stz cosim`` machinery); this module
+The FMUs are built into a temporary folder with :func:`stz_fmu.build.build` and run
+with :func:`stz_fmu.hosts.cosim.cosimulate` (the ``stz cosim`` machinery); this module
 only chooses the two loaders, draws the result in the report's style and writes
 its CSV.
 
@@ -44,7 +44,7 @@ class CosimUnavailableError(RuntimeError):
 
 def _loaders(k: float, params, velocity: float) -> dict[str, tuple[dict[str, float], float]]:
     """The two loaders and their communication steps."""
-    from fmu.hosts.cosim import light_block
+    from stz_fmu.hosts.cosim import light_block
 
     light = {**light_block(k, params, LIGHT_STEP, LIGHT_PERIOD_STEPS), "load_velocity": velocity}
     heavy_mass = HEAVY_MASS_RATIO * light["block_mass"]
@@ -57,8 +57,8 @@ def cosim_figure(preset: str, folder: Path, stop_time: float | None = None) -> F
     """Run the gouge FMU (``preset``) on a light and on a heavy spring-block loader
     and write ``cosim.png/.svg/.csv`` into ``folder``."""
     try:
-        from fmu.build import build
-        from fmu.hosts.cosim import CosimError, cosimulate, without_machine_spring
+        from stz_fmu.build import build
+        from stz_fmu.hosts.cosim import CosimError, cosimulate, without_machine_spring
     except ImportError as exc:  # the fmu package or its dependencies are missing
         raise CosimUnavailableError(f"the fmu package cannot be imported: {exc}") from None
     p = resolve(preset=preset, overrides={"machine_stiffness": 0.0})

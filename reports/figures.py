@@ -1,6 +1,6 @@
 """The report's figures, each written as PNG and SVG with the plotted data as CSV.
 
-Every figure function takes one preset's :class:`reports.runs.Evidence` and a
+Every figure function takes one preset's :class:`stz_reports.runs.Evidence` and a
 folder, draws with :mod:`stz_core.plotting` (one style, deterministic
 metadata), writes ``NAME.png``, ``NAME.svg`` and ``NAME.csv`` (exactly the
 numbers drawn) and returns a :class:`FigureInfo` with the caption.

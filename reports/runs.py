@@ -82,10 +82,10 @@ class Evidence:
     #: The resolved parameters of the steady states (the preset at the Fig. 2 pressure).
     steady_parameters: dict[str, object] = field(default_factory=dict)
     #: The :data:`STICK_SLIP` runs at the main grid and the tighter tolerance
-    #: :data:`reports.criteria.TIGHT_RTOL` (empty when convergence is skipped).
+    #: :data:`stz_reports.criteria.TIGHT_RTOL` (empty when convergence is skipped).
     tolerance: dict[str, RunResult] = field(default_factory=dict)
     #: The same evidence with one input perturbed by a rounding-size factor
-    #: (:data:`reports.criteria.PERTURBATIONS`), by label ("init_amplitude x
+    #: (:data:`stz_reports.criteria.PERTURBATIONS`), by label ("init_amplitude x
     #: (1+1e-09)"): a verdict that differs there is indeterminate.  The
     #: perturbed evidences share this one's convergence and tolerance runs.
     perturbed: dict[str, Evidence] = field(default_factory=dict)
@@ -149,7 +149,7 @@ def gather(
     variants that are not preset files (the calibration's sensitivity study);
     ``convergence=False`` skips the grid-convergence and tolerance runs;
     ``perturb`` (default: as ``convergence``) adds the 21 runs again for each
-    rounding-size perturbation of :data:`reports.criteria.PERTURBATIONS` that
+    rounding-size perturbation of :data:`stz_reports.criteria.PERTURBATIONS` that
     changes an input (a rigid machine's k = 0 is not perturbed).
     """
     if perturb is None:
@@ -218,7 +218,7 @@ def gather(
 
 def perturbations(preset: str, overrides: Mapping[str, object]) -> dict[str, dict[str, object]]:
     """The preset's overrides with one input scaled by each factor of
-    :data:`reports.criteria.PERTURBATIONS`, by label; perturbations that leave
+    :data:`stz_reports.criteria.PERTURBATIONS`, by label; perturbations that leave
     the value unchanged (k = 0 of a rigid machine) are left out."""
     params = resolve(preset, {k: v for k, v in overrides.items()})
     out: dict[str, dict[str, object]] = {}

@@ -1,7 +1,7 @@
 """The STZ gouge HTTP service: FastAPI app, run store, worker pool, web page.
 
 The public names are loaded on first use, so worker processes that import
-``service.worker`` do not pay for FastAPI.
+``stz_service.worker`` do not pay for FastAPI.
 """
 
 from __future__ import annotations

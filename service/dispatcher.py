@@ -19,7 +19,7 @@ from .runner import is_complete
 from .settings import Settings
 from .store import RunRecord, Store
 
-log = logging.getLogger("service.dispatcher")
+log = logging.getLogger("stz_service.dispatcher")
 
 POLL_S = 0.02
 #: Seconds between looks at the queue when nothing woke the dispatcher.
@@ -27,7 +27,7 @@ QUEUE_LOOK_S = 0.5
 
 
 def job_of(rec: RunRecord, out_dir: Path, settings: Settings) -> dict:
-    """The plain dict a worker gets for one run (see :mod:`service.runner`)."""
+    """The plain dict a worker gets for one run (see :mod:`stz_service.runner`)."""
     return {
         "id": rec.id,
         "scenario": rec.scenario,

@@ -18,7 +18,7 @@ from .registry import ParameterError
 from .results import OutputError, Terminated, terminate_cleanly
 
 #: Packages that contribute subcommands (each has ``<pkg>.cli.add_commands``).
-PLUGINS = ("fmu", "service", "reports")
+PLUGINS = ("stz_fmu", "stz_service", "stz_reports")
 
 
 class CLIError(Exception):

@@ -1,5 +1,5 @@
 """Loading the FMI 3.0 gouge as an fmpy ``FMU3Slave`` with its log captured:
-the FMI 3.0 counterpart of :mod:`fmu.hosts.host`, for the tests and scripts.
+the FMI 3.0 counterpart of :mod:`stz_fmu.hosts.host`, for the tests and scripts.
 
 Array variables are read with as many values as their structural parameter
 says now (fmpy's model description sizes them by the start value).

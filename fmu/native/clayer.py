@@ -2,7 +2,7 @@
 hold the C code against the compiled engine and for the benchmarks.
 
 :class:`NativeLib` compiles the layer's numerics once into a folder
-(:func:`fmu.native.compile.layer_library`) and exposes them;
+(:func:`stz_fmu.native.compile.layer_library`) and exposes them;
 :class:`NativeLayer` is the C stepper with the interface of
 :class:`stz_core.layer.GougeLayer`'s ``advance``.
 """

@@ -2,7 +2,7 @@
 
 :func:`registry_sources` writes ``stz_registry.h`` and ``stz_registry.c``: every
 parameter of :data:`stz_core.registry.REGISTRY` and of
-:data:`fmu.shared.loader_params.LOADER_REGISTRY` (name, unit, description, kind,
+:data:`stz_fmu.shared.loader_params.LOADER_REGISTRY` (name, unit, description, kind,
 default, range with its inclusive ends, choices) and every preset of
 :data:`stz_core.registry.PRESETS`, with an index constant per parameter
 (``STZP_<name>``, ``LDRP_<name>``) and per choice (``STZC_<name>_<choice>``)

@@ -1,6 +1,6 @@
 """Compile the native sources with the system C compiler.
 
-The sources are ``src/`` of this package plus the tables :mod:`fmu.native.codegen`
+The sources are ``src/`` of this package plus the tables :mod:`stz_fmu.native.codegen`
 generates from the registries; :func:`stage_sources` writes both into one folder
 (the folder an FMU carries as ``sources/``) and :func:`compile_library` builds a
 shared library from it.  The flags make the arithmetic reproducible: C99, no

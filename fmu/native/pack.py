@@ -3,8 +3,8 @@
 for this platform, each carrying its C sources.
 
 The model description is written by the same code as the pythonfmu FMUs'
-(the slave classes' ``to_xml`` and :func:`fmu.shared.model_description.annotate` /
-:func:`fmu.shared.fmi3_description.annotate3`, from the registry), so the variables,
+(the slave classes' ``to_xml`` and :func:`stz_fmu.shared.model_description.annotate` /
+:func:`stz_fmu.shared.fmi3_description.annotate3`, from the registry), so the variables,
 value references, units, start values and ranges are the same; the C table of
 the variables (``model_config.c``) is generated from that same description.
 """

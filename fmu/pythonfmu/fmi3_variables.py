@@ -1,11 +1,11 @@
 """FMI 3.0 variables (pythonfmu3) generated from registry parameters: the
-counterpart of :mod:`fmu.pythonfmu.fmi_variables` for :mod:`fmu.pythonfmu.shell3`.
+counterpart of :mod:`stz_fmu.pythonfmu.fmi_variables` for :mod:`stz_fmu.pythonfmu.shell3`.
 
 A registry :class:`stz_core.registry.Parameter` becomes a Float64 (``real``),
 Int32 (``integer``) or String (``choice``) parameter of the same name.  A
 structural parameter (``n_cells``) sizes the array outputs through a
 ``Dimension`` that names its value reference.  Units and ranges are added to
-the XML by :mod:`fmu.shared.fmi3_description`, from the same table as FMI 2.0's.
+the XML by :mod:`stz_fmu.shared.fmi3_description`, from the same table as FMI 2.0's.
 """
 
 from __future__ import annotations

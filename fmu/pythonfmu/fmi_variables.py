@@ -3,7 +3,7 @@
 A :class:`stz_core.registry.Parameter` becomes an FMI parameter of the same
 name: Real for ``real``, Integer for ``integer`` and String for ``choice``.
 pythonfmu writes no units, ranges or descriptions of its own beyond what is
-given here; :mod:`fmu.shared.model_description` adds units and ranges to the XML in
+given here; :mod:`stz_fmu.shared.model_description` adds units and ranges to the XML in
 the build.  Non-Real variables get an explicit variability (FMI requires it
 for validation).
 """

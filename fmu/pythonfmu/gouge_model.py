@@ -7,9 +7,9 @@ checked by the core against the registry's ranges only, so whatever the
 registry allows (for example a negative strain rate) the FMU accepts.
 
 The FMI side (variables, state machine, refusals, clock, state format) is
-:class:`fmu.pythonfmu.shell_base.ShellBase`; this module holds only the model, and
-imports neither pythonfmu nor pythonfmu3.  :class:`fmu.pythonfmu.gouge_slave.StzGouge`
-(FMI 2.0) and :class:`fmu.pythonfmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
+:class:`stz_fmu.pythonfmu.shell_base.ShellBase`; this module holds only the model, and
+imports neither pythonfmu nor pythonfmu3.  :class:`stz_fmu.pythonfmu.gouge_slave.StzGouge`
+(FMI 2.0) and :class:`stz_fmu.pythonfmu.gouge_slave3.StzGouge3` (FMI 3.0) bind it to a shell.
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ def fmu_parameters() -> list[Any]:
 
 class GougeModel:
     """Sheared granular gouge layer (Kothari-Elbanna STZ model): the model part of
-    a slave; mixed in before a shell (:class:`fmu.pythonfmu.shell_base.ShellBase` binding)."""
+    a slave; mixed in before a shell (:class:`stz_fmu.pythonfmu.shell_base.ShellBase` binding)."""
 
     author = "stz-gouge developers"
     description = (

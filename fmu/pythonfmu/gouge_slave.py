@@ -1,7 +1,7 @@
 """``StzGouge``: the gouge layer as an FMI 2.0 co-simulation slave (pythonfmu).
 
-The model is :class:`fmu.pythonfmu.gouge_model.GougeModel` (shared with the FMI 3.0
-slave :mod:`fmu.pythonfmu.gouge_slave3`); the FMI side is :class:`fmu.pythonfmu.shell.FmuShell`.
+The model is :class:`stz_fmu.pythonfmu.gouge_model.GougeModel` (shared with the FMI 3.0
+slave :mod:`stz_fmu.pythonfmu.gouge_slave3`); the FMI side is :class:`stz_fmu.pythonfmu.shell.FmuShell`.
 """
 
 from __future__ import annotations

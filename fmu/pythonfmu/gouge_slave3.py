@@ -1,8 +1,8 @@
 """``StzGouge3``: the gouge layer as an FMI 3.0 co-simulation slave (pythonfmu3).
 
 The model, its variables, units and parameters are the FMI 2.0 slave's
-(:class:`fmu.pythonfmu.gouge_model.GougeModel`); the FMI side is
-:class:`fmu.pythonfmu.shell3.FmuShell3`, the FMI 3.0 binding of the same shell.  FMI 3.0
+(:class:`stz_fmu.pythonfmu.gouge_model.GougeModel`); the FMI side is
+:class:`stz_fmu.pythonfmu.shell3.FmuShell3`, the FMI 3.0 binding of the same shell.  FMI 3.0
 adds the profiles across the layer as array outputs whose length is the
 structural parameter ``n_cells``.
 """

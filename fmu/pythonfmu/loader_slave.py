@@ -15,7 +15,7 @@ shears by exactly the block's displacement / thickness.  The block starts at
 ``initial_velocity_fraction`` x the load point's velocity (default: moving
 with it) with the spring unstretched.
 
-The FMI side is :class:`fmu.pythonfmu.shell.FmuShell`; this module holds only the model.
+The FMI side is :class:`stz_fmu.pythonfmu.shell.FmuShell`; this module holds only the model.
 """
 
 from __future__ import annotations

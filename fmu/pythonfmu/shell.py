@@ -1,13 +1,13 @@
 """The FMI 2.0 binding of the shell both FMI 2.0 slaves share (pythonfmu 0.7).
 
 The behaviour (variables, the state machine, refusals, the clock, the FMU
-state and its serialization) is :class:`fmu.pythonfmu.shell_base.ShellBase`, written once
+state and its serialization) is :class:`stz_fmu.pythonfmu.shell_base.ShellBase`, written once
 for FMI 2.0 and FMI 3.0; this module supplies pythonfmu's base class, its
 status enumeration and variable classes, and the FMI 2.0 entry points.
 
 pythonfmu 0.7's binary returns ``fmi2OK`` whenever a Python method returns,
 ``fmi2Discard`` when ``do_step`` returns False and ``fmi2Fatal`` (with the
-use-after-free described in :mod:`fmu.pythonfmu.shell_base`) when one raises; so a
+use-after-free described in :mod:`stz_fmu.pythonfmu.shell_base`) when one raises; so a
 refused call is logged with status ``fmi2Error`` and returns ``fmi2OK``
 (``fmi2Discard`` from ``fmi2DoStep``).
 """
@@ -52,7 +52,7 @@ _TYPES: Mapping[str, tuple[type, Callable[[Any], Any], Any]] = {
 
 
 class FmuShell(ShellBase, Fmi2Slave):
-    """Shared FMI 2.0 co-simulation behaviour of the slaves (see :mod:`fmu.pythonfmu.shell_base`)."""
+    """Shared FMI 2.0 co-simulation behaviour of the slaves (see :mod:`stz_fmu.pythonfmu.shell_base`)."""
 
     FMI: ClassVar[str] = "fmi2"
     STATUS: ClassVar[Any] = Fmi2Status

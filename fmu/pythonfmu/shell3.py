@@ -1,6 +1,6 @@
 """The FMI 3.0 binding of the shell (pythonfmu3 0.3).
 
-The behaviour is :class:`fmu.pythonfmu.shell_base.ShellBase`, the same as the FMI 2.0
+The behaviour is :class:`stz_fmu.pythonfmu.shell_base.ShellBase`, the same as the FMI 2.0
 slaves'; this module supplies pythonfmu3's base class, status enumeration and
 variable classes, and the FMI 3.0 entry points.
 
@@ -11,7 +11,7 @@ mistake at ``fmi3DoStep`` (called outside step mode, a ``currentCommunicationPoi
 that is not the FMU's time, a step size that is not positive) returns
 ``fmi3Error``.  Every other entry point returns ``fmi3OK`` when the Python
 method returns and ``fmi3Fatal`` when it raises, with the same use-after-free
-as pythonfmu 0.7 (see :mod:`fmu.pythonfmu.shell_base`); so there, as in FMI 2.0, a
+as pythonfmu 0.7 (see :mod:`stz_fmu.pythonfmu.shell_base`); so there, as in FMI 2.0, a
 refused call returns ``fmi3OK`` with a message logged with status
 ``fmi3Error`` and changes nothing.
 
@@ -56,7 +56,7 @@ _ATTRIBUTES = ("author", "description", "license", "version", "copyright", "defa
 
 
 class FmuShell3(ShellBase, Fmi3Slave):
-    """Shared FMI 3.0 co-simulation behaviour (see :mod:`fmu.pythonfmu.shell_base`)."""
+    """Shared FMI 3.0 co-simulation behaviour (see :mod:`stz_fmu.pythonfmu.shell_base`)."""
 
     FMI: ClassVar[str] = "fmi3"
     STATUS: ClassVar[Any] = Fmi3Status

@@ -2,8 +2,8 @@
 variables, the state machine, refusals, the clock, the FMU state and its
 serialization.  It imports neither pythonfmu nor pythonfmu3.
 
-:class:`ShellBase` is written once; :mod:`fmu.pythonfmu.shell` binds it to pythonfmu 0.7
-(FMI 2.0) and :mod:`fmu.pythonfmu.shell3` to pythonfmu3 (FMI 3.0): the binding supplies
+:class:`ShellBase` is written once; :mod:`stz_fmu.pythonfmu.shell` binds it to pythonfmu 0.7
+(FMI 2.0) and :mod:`stz_fmu.pythonfmu.shell3` to pythonfmu3 (FMI 3.0): the binding supplies
 the base class, the status enumeration, the variable classes and the names of
 the typed getters and setters.  Each slave registers its variables through the
 shell and implements only its model: build it from the parameters

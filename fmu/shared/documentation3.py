@@ -1,5 +1,5 @@
 """Texts of the FMI 3.0 gouge's ``documentation/index.html`` (the variable
-table is :func:`fmu.shared.documentation.page`'s, as for FMI 2.0)."""
+table is :func:`stz_fmu.shared.documentation.page`'s, as for FMI 2.0)."""
 
 from __future__ import annotations
 

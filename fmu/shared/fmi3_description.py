@@ -1,6 +1,6 @@
 """Post-processing of the FMI 3.0 modelDescription.xml that pythonfmu3 writes:
 units (``UnitDefinitions`` and a ``unit`` on every Float64 that has one) and
-``min``/``max`` from the registry, as :mod:`fmu.shared.model_description` does for
+``min``/``max`` from the registry, as :mod:`stz_fmu.shared.model_description` does for
 FMI 2.0, from the same :class:`~fmu.shared.model_description.VariableInfo` table, and
 the outputs' dependencies in ``ModelStructure`` (:func:`declare_dependencies3`).
 """

@@ -1,6 +1,6 @@
 """POST /steady and its figures.
 
-Both use the steady-state cache inside its bound (:mod:`service.services.steady_cache`):
+Both use the steady-state cache inside its bound (:mod:`stz_service.services.steady_cache`):
 after a request that added an entry the least recently used entries beyond the bound
 are removed, and never one that a request is reading or writing.
 """

@@ -1,7 +1,7 @@
 """Pydantic models generated from the parameter registry.
 
 Each registry entry becomes one field with the registry's kind, bounds,
-unit and description; the service limits of :mod:`service.settings` tighten
+unit and description; the service limits of :mod:`stz_service.settings` tighten
 the grid size and the strain.  Extra fields are refused, numbers are strict
 (no strings, no booleans) and NaN or infinity are refused.
 """

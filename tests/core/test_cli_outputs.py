@@ -132,9 +132,9 @@ COMMANDS = {
     "run": (["run", "r100-frictional-unvibrated", *TINY], "stz_core.run.run"),
     "steady": (["steady", "--rates", "1,100"], "stz_core.steady.steady_curves"),
     "sweep": (["sweep", *SWEEP], "stz_core.sweep._run_local"),
-    "report": (["report", "--quick", "--workers", "1"], "reports.build.gather"),
-    "cosim": (["cosim", "--loader", "stiffness=1e9"], "fmu.build.build"),
-    "fmu build": (["fmu", "build"], "fmu.build.build"),
+    "report": (["report", "--quick", "--workers", "1"], "stz_reports.build.gather"),
+    "cosim": (["cosim", "--loader", "stiffness=1e9"], "stz_fmu.build.build"),
+    "fmu build": (["fmu", "build"], "stz_fmu.build.build"),
 }
 
 
@@ -142,7 +142,7 @@ COMMANDS = {
 def test_an_unwritable_out_is_refused_before_the_work(tmp_path, monkeypatch, capsys, command):
     args, work = COMMANDS[command]
     if command in ("report", "cosim", "fmu build"):
-        pytest.importorskip("fmu.build" if command != "report" else "reports.build")
+        pytest.importorskip("stz_fmu.build" if command != "report" else "stz_reports.build")
     _forbid(monkeypatch, work)
     for out in _unwritable(tmp_path):
         assert main([*args, "--out", out]) == 2, out
@@ -153,7 +153,7 @@ def test_an_unwritable_out_is_refused_before_the_work(tmp_path, monkeypatch, cap
 @pytest.mark.parametrize("command", ["report", "cosim"])
 def test_report_and_cosim_keep_a_folder_of_other_files(tmp_path, monkeypatch, capsys, command):
     args, work = COMMANDS[command]
-    pytest.importorskip("fmu.build" if command == "cosim" else "reports.build")
+    pytest.importorskip("stz_fmu.build" if command == "cosim" else "stz_reports.build")
     _forbid(monkeypatch, work)
     d = tmp_path / "d"
     before = _user_folder(d)

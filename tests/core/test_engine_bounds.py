@@ -226,9 +226,8 @@ def test_fmu_do_step_that_stops_making_progress_is_discarded_not_hung(tmp_path):
     state unchanged; a subnormal rho input steps normally.  Needs the FMU layer (built here)."""
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard
-
-    from fmu.build import build
-    from fmu.hosts import host
+    from stz_fmu.build import build
+    from stz_fmu.hosts import host
 
     built = build(tmp_path / "build")
     s = host.load(built.gouge, "gouge", {"n_cells": 30, "R0": 1e6, "eps0": 100.0})

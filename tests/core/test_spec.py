@@ -126,12 +126,12 @@ def test_a_sweep_resolves_once_per_point_and_the_worker_not_at_all(tmp_path, mon
 
 def test_a_service_job_resolves_once(tmp_path, resolve_calls):
     pytest.importorskip("fastapi")
-    from service.dispatcher import job_of
-    from service.runner import compute
-    from service.schemas.runs import RunCreate
-    from service.services.runs import submit_run
-    from service.settings import Settings
-    from service.store import Store
+    from stz_service.dispatcher import job_of
+    from stz_service.runner import compute
+    from stz_service.schemas.runs import RunCreate
+    from stz_service.services.runs import submit_run
+    from stz_service.settings import Settings
+    from stz_service.store import Store
 
     class Wake:
         def wake(self) -> None:
@@ -156,7 +156,7 @@ def test_a_store_from_before_the_resolved_run_is_upgraded(tmp_path):
     import sqlite3
 
     pytest.importorskip("fastapi")
-    from service.store import SCHEMA, Store
+    from stz_service.store import SCHEMA, Store
 
     path = tmp_path / "old.sqlite"
     old = sqlite3.connect(path)
@@ -208,10 +208,10 @@ def test_bad_specifications_are_refused_by_name():
 @pytest.mark.parametrize("scenario", [None, "iv-medium-short"])
 def test_a_loading_that_never_reaches_strain_end_is_refused_on_strain_rate(tmp_path, scenario):
     pytest.importorskip("fastapi")
-    from service.schemas.runs import RunCreate
-    from service.services.errors import InvalidRequestError
-    from service.services.runs import resolve_request
-    from service.settings import Settings
+    from stz_service.schemas.runs import RunCreate
+    from stz_service.services.errors import InvalidRequestError
+    from stz_service.services.runs import resolve_request
+    from stz_service.settings import Settings
 
     request = RunCreate.model_validate({"scenario": scenario, "parameters": {"strain_rate": 0.0}})
     with pytest.raises(InvalidRequestError, match="never reaches") as info:
@@ -221,7 +221,7 @@ def test_a_loading_that_never_reaches_strain_end_is_refused_on_strain_rate(tmp_p
 
 def test_the_service_key_is_the_resolved_parameters_and_episodes(tmp_path):
     pytest.importorskip("fastapi")
-    from service.services.runs import request_key
+    from stz_service.services.runs import request_key
 
     iv = RunSpec("iv-medium-short", None, {"n_cells": 16}).resolve()
     same_values = RunSpec(None, None, {**iv.params}).resolve()  # the same parameters, no episode

@@ -46,8 +46,9 @@ from fmpy.fmi1 import FMICallException
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from fmu.hosts import host  # noqa: E402
-from fmu.shared.loader_params import LOADER_REGISTRY, resolve_loader  # noqa: E402
+from stz_fmu.hosts import host  # noqa: E402
+from stz_fmu.shared.loader_params import LOADER_REGISTRY, resolve_loader  # noqa: E402
+
 from stz_core.registry import DEFAULTS, REGISTRY, ParameterError, resolve  # noqa: E402
 
 STEP = 1e-4

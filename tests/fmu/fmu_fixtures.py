@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from stz_fmu.build import BuildResult, build
+from stz_fmu.pythonfmu.gouge_slave import INPUTS, OUTPUTS, fmu_parameters
 
-from fmu.build import BuildResult, build
-from fmu.pythonfmu.gouge_slave import INPUTS, OUTPUTS, fmu_parameters
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS
 

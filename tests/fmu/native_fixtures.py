@@ -7,8 +7,7 @@ import ctypes
 from typing import Any
 
 import pytest
-
-from fmu.native.clayer import NativeLib
+from stz_fmu.native.clayer import NativeLib
 
 _CACHE: dict[str, Any] = {}
 
@@ -23,7 +22,7 @@ def native_lib(tmp_path_factory: pytest.TempPathFactory) -> NativeLib:
 def native_fmus(tmp_path_factory: pytest.TempPathFactory) -> Any:
     """The native FMUs (``stz fmu build --native``'s build), once per session."""
     if "fmus" not in _CACHE:
-        from fmu.native.pack import build_native
+        from stz_fmu.native.pack import build_native
 
         _CACHE["fmus"] = build_native(tmp_path_factory.mktemp("native_fmus"))
     return _CACHE["fmus"]

@@ -11,8 +11,8 @@ import numpy as np
 from fmpy import simulate_fmu
 from fmu3_fixtures import PROFILES, fmu3_fixture, step_core_profiles  # noqa: F401
 from fmu_fixtures import OUTPUT_NAMES, start_values
+from stz_fmu.hosts.host3 import load3
 
-from fmu.hosts.host3 import load3
 from stz_core.registry import DEFAULTS, resolve
 
 DT = 1e-4

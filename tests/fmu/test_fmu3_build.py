@@ -12,9 +12,9 @@ from pathlib import Path
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from fmu3_fixtures import fmu3_fixture  # noqa: F401  (the session's FMI 3.0 unit)
+from stz_fmu.pythonfmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
+from stz_fmu.shared.model_description import BASE_UNITS
 
-from fmu.pythonfmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
-from fmu.shared.model_description import BASE_UNITS
 from stz_core.registry import DEFAULTS, REGISTRY
 
 #: FMI 3.0 type of each registry kind.

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fmu3_fixtures import fmu3_fixture, step_core_profiles  # noqa: F401  (fixtures)
 from fmu_fixtures import OUTPUT_NAMES
+from stz_fmu.hosts.host3 import load3
 
-from fmu.hosts.host3 import load3
 from stz_core.registry import resolve
 
 N_CELLS = 6
@@ -46,7 +46,7 @@ _CHILD = """
 import json, sys
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmu.hosts.host3 import load3
+from stz_fmu.hosts.host3 import load3
 OUTPUTS = {outputs!r}
 s = load3({fmu!r}, "mistake", {{"n_cells": {n}}})
 vr = s.vr
@@ -105,7 +105,7 @@ def test_a_getter_of_a_type_the_binary_lacks_aborts_the_host(fmu3):
     function, and the host process is aborted (SIGABRT) before any Python
     code of the FMU runs.  The FMU has no variables of these types."""
     script = textwrap.dedent(f"""
-        from fmu.hosts.host3 import load3
+        from stz_fmu.hosts.host3 import load3
         s = load3({str(fmu3)!r}, "float32", {{"n_cells": {N_CELLS}}})
         print("loaded", flush=True)
         s.fmu.getFloat32([s.vr("shear_stress")])
@@ -139,8 +139,8 @@ def test_a_percent_in_a_logged_value_reaches_the_log_as_it_is(fmu3):
     """FMI 3.0 messages are plain text: a preset named "%s%n" is named in the
     refusal as it is, and the host (fresh process) exits normally."""
     script = textwrap.dedent(f"""
-        from fmu.hosts.host import InitializationError
-        from fmu.hosts.host3 import load3
+        from stz_fmu.hosts.host import InitializationError
+        from stz_fmu.hosts.host3 import load3
         try:
             load3({str(fmu3)!r}, "percent", {{"preset": "%s%n"}})
         except InitializationError as exc:

@@ -17,9 +17,9 @@ from fmu3_fixtures import (  # noqa: F401  (fixtures)
     step_core_profiles,
 )
 from fmu_fixtures import OUTPUT_NAMES, start_values
+from stz_fmu.hosts.host import InitializationError
+from stz_fmu.hosts.host3 import LoadedSlave3, load3
 
-from fmu.hosts.host import InitializationError
-from fmu.hosts.host3 import LoadedSlave3, load3
 from stz_core.registry import REGISTRY, resolve
 
 N_CELLS = 8

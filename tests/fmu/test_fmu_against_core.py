@@ -8,8 +8,8 @@ import itertools
 import numpy as np
 from fmpy import simulate_fmu
 from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
+from stz_fmu.hosts import host
 
-from fmu.hosts import host
 from stz_core.loading import LoadingHistory, Schedule
 from stz_core.registry import PRESETS, resolve
 from stz_core.run import run

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
+from stz_fmu.build import BuildError, build, core_directory, stage_package
+from stz_fmu.hosts import host
+from stz_fmu.pythonfmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
+from stz_fmu.shared.loader_params import LOADER_REGISTRY
+from stz_fmu.shared.model_description import BASE_UNITS
 
-from fmu.build import BuildError, build, core_directory, stage_package
-from fmu.hosts import host
-from fmu.pythonfmu.gouge_slave import INPUTS, NOT_VARIABLES, OUTPUTS
-from fmu.shared.loader_params import LOADER_REGISTRY
-from fmu.shared.model_description import BASE_UNITS
 from stz_core.registry import DEFAULTS, REGISTRY, resolve
 
 
@@ -181,7 +181,7 @@ def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_pat
             assert "decoy" in str(exc), exc
         else:
             raise SystemExit("the decoy stz_core did not shadow the real one")
-        from fmu.hosts import host
+        from stz_fmu.hosts import host
         s = host.load({str(fmus.gouge)!r}, "isolated", {{"n_cells": 30}})
         for k in range(5):
             s.fmu.doStep(k * 1e-4, 1e-4)
@@ -203,7 +203,7 @@ def test_a_second_instance_with_the_other_engine_after_the_first_was_freed(fmus,
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(Path(host.__file__).parents[1])!r})
-        from fmu.hosts import host
+        from stz_fmu.hosts import host
         for engine in ("compiled", "scipy", "compiled"):
             s = host.load({str(fmus.gouge)!r}, engine, {{"n_cells": 12, "engine": engine}})
             s.fmu.doStep(0.0, 1e-4)

@@ -11,11 +11,11 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
 from scipy.integrate import solve_ivp
+from stz_fmu.hosts import host
+from stz_fmu.hosts.cosim import cosimulate
+from stz_fmu.pythonfmu.spring_block import BlockState, step
+from stz_fmu.shared.loader_params import MAX_LOAD_SPEED
 
-from fmu.hosts import host
-from fmu.hosts.cosim import cosimulate
-from fmu.pythonfmu.spring_block import BlockState, step
-from fmu.shared.loader_params import MAX_LOAD_SPEED
 from stz_core.cli import main
 from stz_core.registry import resolve
 

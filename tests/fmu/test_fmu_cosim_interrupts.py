@@ -26,7 +26,7 @@ N_CELLS = 20
 # starts (the master's check of the step is the last thing before the FMUs are set up).
 _SELF_SIGNALLING = textwrap.dedent("""
     import os, random, signal, sys, threading, time
-    import fmu.hosts.cosim as cosim
+    import stz_fmu.hosts.cosim as cosim
     from stz_core.cli import main
 
     sig, delay = getattr(signal, sys.argv[1]), float(sys.argv[2])
@@ -115,7 +115,8 @@ def test_an_oversized_or_unreal_cosim_is_refused_before_the_work(tmp_path, capsy
 
 
 def test_the_api_refuses_an_oversized_cosim_before_loading(tmp_path):
-    from fmu.hosts.cosim import cosimulate
+    from stz_fmu.hosts.cosim import cosimulate
+
     from stz_core.registry import ParameterError
 
     with pytest.raises(ParameterError, match="memory limit"):
@@ -126,7 +127,7 @@ def test_the_api_refuses_an_oversized_cosim_before_loading(tmp_path):
 # the engine on a cold cache can take long), and which sends itself SIGINT twice during it.
 _LONG_FIRST_STEP = textwrap.dedent("""
     import os, signal, sys, threading, time
-    import fmu.hosts.host as host
+    import stz_fmu.hosts.host as host
     from stz_core.cli import main
 
     load = host.load

@@ -9,8 +9,8 @@ share no code for the spring, so agreement checks both.
 from __future__ import annotations
 
 import pytest
+from stz_fmu.hosts.cosim import cosimulate, light_block, without_machine_spring
 
-from fmu.hosts.cosim import cosimulate, light_block, without_machine_spring
 from stz_core.diagnostics import run_diagnostics
 from stz_core.registry import resolve
 from stz_core.run import run
@@ -55,8 +55,7 @@ def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus):
     set against the core's calibrated preset, whose machine spring the set's loader carries."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
-
-    from fmu.shared.ssp import (
+    from stz_fmu.shared.ssp import (
         STICK_SLIP_GOUGE,
         STICK_SLIP_RATE,
         STICK_SLIP_SSV,

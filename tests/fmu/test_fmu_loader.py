@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from scipy.integrate import solve_ivp
+from stz_fmu.build import build, core_directory
+from stz_fmu.hosts import host
+from stz_fmu.pythonfmu.spring_block import BlockState, step
+from stz_fmu.shared.loader_params import LOADER_REGISTRY
 
-from fmu.build import build, core_directory
-from fmu.hosts import host
-from fmu.pythonfmu.spring_block import BlockState, step
-from fmu.shared.loader_params import LOADER_REGISTRY
 from stz_core.registry import REGISTRY
 
 MASS, STIFFNESS = 2.0, 800.0  # w0 = 20 rad/s

@@ -7,8 +7,8 @@ machine) under preset calibrated (4.46e9 Pa/m) ran with the spring."""
 from __future__ import annotations
 
 import pytest
+from stz_fmu.hosts import host, host3
 
-from fmu.hosts import host, host3
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS, PRESETS, resolve
 

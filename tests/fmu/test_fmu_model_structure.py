@@ -12,9 +12,8 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
-
-from fmu.shared.fmi3_description import declare_dependencies3
-from fmu.shared.model_description import ModelDescriptionError, declare_dependencies
+from stz_fmu.shared.fmi3_description import declare_dependencies3
+from stz_fmu.shared.model_description import ModelDescriptionError, declare_dependencies
 
 FMUS = ("gouge", "gouge3", "loader")
 

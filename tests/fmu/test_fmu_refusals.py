@@ -18,8 +18,8 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard, fmi2Fatal
 from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
+from stz_fmu.hosts import host
 
-from fmu.hosts import host
 from stz_core.registry import resolve
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -266,7 +266,7 @@ def test_the_host_process_survives_each_mistake_and_exits_normally(fmus, mistake
     instance steps on, is freed, and the process exits with status 0."""
     script = textwrap.dedent(f"""
         import sys
-        from fmu.hosts import host
+        from stz_fmu.hosts import host
         s = host.load({str(fmus.gouge)!r}, "x", {{"n_cells": 20}}, initialize=False)
         f = s.fmu
         {_MISTAKES[mistake]}

@@ -11,8 +11,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard, fmi2Fatal
 from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
+from stz_fmu.hosts import host
 
-from fmu.hosts import host
 from stz_core.registry import REGISTRY, resolve
 
 N_CELLS = 30

@@ -11,8 +11,7 @@ import json
 import math
 
 import pytest
-
-from fmu.hosts import host, host3
+from stz_fmu.hosts import host, host3
 
 N = 12
 START = {"n_cells": N, "strain_rate": 100.0, "rho": 0.0}

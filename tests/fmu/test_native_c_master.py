@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from native_fixtures import native_fmus
+from stz_fmu.hosts.cosim import loader_start_values
 
-from fmu.hosts.cosim import loader_start_values
 from stz_core.cli import main
 from stz_core.diagnostics import stress_drops
 from stz_core.registry import resolve

@@ -14,8 +14,8 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from native_fixtures import native_fmus
+from stz_fmu.hosts import host
 
-from fmu.hosts import host
 from stz_core.diagnostics import stress_drops
 from stz_core.layer import GougeLayer
 from stz_core.registry import DEFAULTS, PRESETS, resolve
@@ -233,7 +233,8 @@ def test_native_fmu_state_carries_the_integrators_history_and_a_tampered_one_res
     restored instance continues the same steps; a history that is not plausible (here an order
     of 99) is not continued but the state is accepted and the layer restarts from it, exactly as
     from a state saved without a history (continuation flag 0)."""
-    from fmu.pythonfmu.gouge_model import INPUTS
+    from stz_fmu.pythonfmu.gouge_model import INPUTS
+
     from stz_core.bdf import N_F
 
     slave = host.load(native.gouge, "history", start={"n_cells": 6, "strain_rate": 100.0, "rho": 0.0})

@@ -12,8 +12,8 @@ from fmpy.validation import validate_fmu
 from fmu3_fixtures import PROFILES, fmu3_fixture, step_core_profiles  # noqa: F401
 from fmu_fixtures import OUTPUT_NAMES, start_values
 from native_fixtures import native_fmus
+from stz_fmu.hosts.host3 import load3
 
-from fmu.hosts.host3 import load3
 from stz_core.registry import resolve
 
 DT = 1e-4

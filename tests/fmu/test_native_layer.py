@@ -16,9 +16,9 @@ import ctypes
 import numpy as np
 import pytest
 from native_fixtures import CParam, CPreset, native_lib
+from stz_fmu.native.clayer import OUTPUT_NAMES, NativeLayer
+from stz_fmu.shared.loader_params import LOADER_REGISTRY
 
-from fmu.native.clayer import OUTPUT_NAMES, NativeLayer
-from fmu.shared.loader_params import LOADER_REGISTRY
 from stz_core import bdf, kernels
 from stz_core import model as mdl
 from stz_core.layer import GougeLayer

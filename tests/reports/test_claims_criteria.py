@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from reports import criteria as cr
+from stz_reports import criteria as cr
 
 
 def sawtooth(n_teeth: int, drop: float = 2.0, base: float = 10.0) -> tuple[np.ndarray, np.ndarray]:

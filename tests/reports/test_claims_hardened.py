@@ -10,11 +10,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from stz_reports import claims
+from stz_reports import criteria as cr
+from stz_reports.runs import Evidence
 from test_claims_table import by_key, evidence, fake_run
-
-from reports import claims
-from reports import criteria as cr
-from reports.runs import Evidence
 
 REF = "r100-frictional-unvibrated"
 STEP = 0.001

@@ -11,10 +11,10 @@ of the criteria that moves any of them must be reflected in docs/calibration.md.
 from __future__ import annotations
 
 import pytest
+from stz_reports import claims
+from stz_reports import criteria as cr
+from stz_reports.runs import full_resolution, gather, run_jobs
 
-from reports import claims
-from reports import criteria as cr
-from reports.runs import full_resolution, gather, run_jobs
 from stz_core.registry import PRESET_REASONS, PRESETS, resolve
 
 pytestmark = pytest.mark.slow

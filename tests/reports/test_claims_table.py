@@ -7,10 +7,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from stz_reports import claims
+from stz_reports.runs import Evidence, quick_resolution
 from test_claims_criteria import rate_curve, sawtooth
 
-from reports import claims
-from reports.runs import Evidence, quick_resolution
 from stz_core.registry import resolve
 from stz_core.steady import SteadyState
 
@@ -123,7 +123,7 @@ def smooth_evidence() -> Evidence:
     """Every Fig. 3 and intermittent run smooth: a layer with no stick-slip, in
     which the premise-free parts of D4, D5, D8 and I1 would pass ("no stick-slip
     there", "little effect")."""
-    from reports.runs import FIG3, IV
+    from stz_reports.runs import FIG3, IV
 
     e = np.linspace(0, 7, 701)
     smooth = np.minimum(12 * e, 10.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from reports import claims, confirm
+from stz_reports import claims, confirm
 
 ROOT = Path(__file__).resolve().parents[2] / "reports"
 
@@ -38,4 +38,5 @@ def test_the_committed_confirmation_covers_every_claim_at_three_settings():
     text = (ROOT / "confirmation.md").read_text()
     word = r"(?:PASS|FAIL|N/A|INDETERMINATE|UNDER-RESOLVED)"
     rows = re.findall(rf"^\| (\w+) \| {word} \| {word} \| {word} \| ", text, flags=re.M)
-    assert rows == [c.key for c in claims.CLAIMS], "confirmation.md is stale: rerun python -m reports.confirm"
+    assert rows == [c.key for c in claims.CLAIMS], \
+        "confirmation.md is stale: rerun python -m stz_reports.confirm"

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stz_reports import claims
+from stz_reports import criteria as cr
+from stz_reports.runs import Evidence, quick_resolution
 
-from reports import claims
-from reports import criteria as cr
-from reports.runs import Evidence, quick_resolution
 from stz_core.run import run
 from stz_core.scenarios import SCENARIOS
 

@@ -111,8 +111,8 @@ def _compare(out: Path) -> None:
 def test_reference_is_a_whole_report() -> None:
     """The committed reference names every figure of both presets in all three formats."""
     want = read_manifest(REFERENCE)
-    from reports.build import REPORT_PRESETS
-    from reports.figures import ALL, FORMATS
+    from stz_reports.build import REPORT_PRESETS
+    from stz_reports.figures import ALL, FORMATS
 
     for preset in REPORT_PRESETS:
         n = sum(1 for name in want if name.startswith(f"figures/{preset}/"))

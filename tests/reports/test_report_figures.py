@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from stz_reports import figures
+from stz_reports.runs import CONVERGENCE, FIG3, IV, Evidence, Resolution
 
-from reports import figures
-from reports.runs import CONVERGENCE, FIG3, IV, Evidence, Resolution
 from stz_core import plotting
 from stz_core.registry import resolve
 from stz_core.scenarios import IV_DURATIONS, IV_INTENSITIES

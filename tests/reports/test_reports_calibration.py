@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from stz_reports import calibration, claims
+from stz_reports.runs import full_resolution
 
-from reports import calibration, claims
-from reports.runs import full_resolution
 from stz_core.registry import PRESETS, REGISTRY, ParameterError, resolve
 
 

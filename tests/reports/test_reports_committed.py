@@ -1,6 +1,6 @@
 """The committed report matches the code that generates it (claims, criteria, presets, files).
 
-Regenerate with `stz report` (and `python -m reports.calibration`) when one of these fails.
+Regenerate with `stz report` (and `python -m stz_reports.calibration`) when one of these fails.
 """
 
 from __future__ import annotations
@@ -8,8 +8,9 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from reports import claims
-from reports.build import REPORT_PRESETS
+from stz_reports import claims
+from stz_reports.build import REPORT_PRESETS
+
 from stz_core.registry import PRESET_REASONS
 
 ROOT = Path(__file__).resolve().parents[2] / "reports"

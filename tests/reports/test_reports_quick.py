@@ -6,10 +6,10 @@ import re
 from pathlib import Path
 
 import pytest
+from stz_reports import claims, figures
+from stz_reports.build import REPORT_PRESETS
+from stz_reports.runs import Resolution, gather
 
-from reports import claims, figures
-from reports.build import REPORT_PRESETS
-from reports.runs import Resolution, gather
 from stz_core.cli import main
 
 FIGURES = ("fig2-steady", "fig3-stress-strain", "fig4-compactivity", "fig5-iv-stress-strain",

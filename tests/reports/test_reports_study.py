@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
+from stz_reports import claims, study
 
-from reports import claims, study
 from stz_core.registry import REGISTRY, resolve
 from stz_core.rheology import series_modulus
 

@@ -17,8 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from fastapi.testclient import TestClient
-
-from service import Settings, create_app
+from stz_service import Settings, create_app
 
 #: A run small enough for tests: about a second with its figures.
 TINY = {"n_cells": 30, "strain_end": 0.5}

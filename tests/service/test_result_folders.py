@@ -32,8 +32,7 @@ def test_concurrent_identical_steady_requests_all_succeed(tmp_path, monkeypatch,
     temporary folder through the core's writer and the first one is kept."""
     pytest.importorskip("fastapi")
     from service_fixtures import client
-
-    from service.services import steady
+    from stz_service.services import steady
 
     if not shared:
         monkeypatch.setattr(steady, "_one_at_a_time", lambda name: contextlib.nullcontext())
@@ -67,7 +66,7 @@ def test_concurrent_identical_steady_requests_all_succeed(tmp_path, monkeypatch,
 _STOPPED_WHILE_WRITING = textwrap.dedent("""
     import os, pathlib, signal, sys
     import stz_core.plotting as plotting
-    from service import runner
+    from stz_service import runner
 
     def sigterm(*args, **kwargs):
         os.kill(os.getpid(), signal.SIGTERM)  # what the pool sends to cancel a run
@@ -105,7 +104,7 @@ def test_a_run_stopped_while_writing_leaves_no_partial_folder(tmp_path, runner):
 
 def test_the_service_recognises_its_run_folders(tmp_path):
     pytest.importorskip("fastapi")
-    from service import runner
+    from stz_service import runner
 
     out = tmp_path / "r1"
     runner.execute_stub({"id": "r1", "scenario": None, "parameters": {}, "out_dir": str(out)}, lambda f: None)

@@ -7,8 +7,7 @@ import time
 
 import pytest
 from service_fixtures import TINY, client, wait_for
-
-from service.store import Store
+from stz_service.store import Store
 
 
 @pytest.fixture(scope="module")
@@ -408,7 +407,7 @@ def test_a_worker_that_dies_fails_its_run_and_is_replaced(tmp_path):
 
 
 def test_one_service_per_data_dir(tmp_path):
-    from service.app import DataDirInUseError
+    from stz_service.app import DataDirInUseError
 
     with client(tmp_path) as c:
         assert c.get("/health").status_code == 200

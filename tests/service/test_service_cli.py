@@ -21,16 +21,15 @@ def nothing_starts(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the service was started despite a bad flag")
 
+    import stz_service.app
+    import stz_service.pool
     import uvicorn
-
-    import service.app
-    import service.pool
 
     monkeypatch.setattr(uvicorn, "run", refuse)
     monkeypatch.setattr(uvicorn.Server, "run", refuse)
-    monkeypatch.setattr(service.pool.LocalPool, "__init__", refuse)
-    if hasattr(service.app, "start_service"):
-        monkeypatch.setattr(service.app, "start_service", refuse)
+    monkeypatch.setattr(stz_service.pool.LocalPool, "__init__", refuse)
+    if hasattr(stz_service.app, "start_service"):
+        monkeypatch.setattr(stz_service.app, "start_service", refuse)
 
 
 @pytest.mark.parametrize(

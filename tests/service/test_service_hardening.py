@@ -12,8 +12,8 @@ import time
 
 import pytest
 from service_fixtures import TINY, client, raw_request, server, wait_for
+from stz_service.settings import Settings
 
-from service.settings import Settings
 from stz_core import results
 
 JSON = {"content-type": "application/json"}
@@ -72,7 +72,7 @@ def test_nesting_within_the_limit_and_brackets_in_strings_are_ordinary_errors(ap
 
 
 def test_json_depth_counts_brackets_outside_strings():
-    from service.middleware import json_depth
+    from stz_service.middleware import json_depth
 
     assert json_depth(b"{}") == 1
     assert json_depth(b'{"a": [1, {"b": []}]}') == 4
@@ -155,7 +155,7 @@ def fake_steady(monkeypatch):
     def figure(path, rows, title=""):
         path.write_bytes(b"\x89PNG fake " + title.encode())
 
-    monkeypatch.setattr("service.services.steady.steady_curves", curves)
+    monkeypatch.setattr("stz_service.services.steady.steady_curves", curves)
     monkeypatch.setattr("stz_core.plotting.steady_figure", figure)
 
 
@@ -219,7 +219,7 @@ def _entry(root, key: str, size: int, used_at: float) -> None:
 
 
 def test_prune_removes_oldest_first_by_count_and_bytes(tmp_path):
-    from service.services import steady_cache
+    from stz_service.services import steady_cache
 
     keys = [f"{i:024x}" for i in range(5)]
     for i, k in enumerate(keys):
@@ -256,7 +256,7 @@ def test_allowed_hosts_refuse_other_host_headers(tmp_path):
 
 @pytest.mark.parametrize("host", ["", "bad host", "a/b", "*", "-x.org", "x" * 300])
 def test_bad_allowed_hosts_are_refused(tmp_path, host):
-    from service.settings import SettingsError
+    from stz_service.settings import SettingsError
 
     with pytest.raises(SettingsError, match="allowed_hosts"):
         Settings(data_dir=tmp_path, allowed_hosts=(host,))

@@ -15,8 +15,7 @@ import schemathesis
 from hypothesis import HealthCheck, given, settings
 from schemathesis import GenerationMode
 from schemathesis.specs.openapi.checks import positive_data_acceptance
-
-from service import Settings, create_app
+from stz_service import Settings, create_app
 
 #: The operations of the schema, read once at collection (building an app starts nothing), with
 #: whether they take any input that a negative case could get wrong.
@@ -49,7 +48,7 @@ def _fake_figure(path, rows, title=""):
 def api_schema(tmp_path_factory):
     # the steady-state maths and figures are stubbed like the runner: this test is about the HTTP layer
     patch = pytest.MonkeyPatch()
-    patch.setattr("service.services.steady.steady_curves", _fake_curves)
+    patch.setattr("stz_service.services.steady.steady_curves", _fake_curves)
     patch.setattr("stz_core.plotting.steady_figure", _fake_figure)
     app = create_app(
         Settings(data_dir=tmp_path_factory.mktemp("schema"), workers=1, runner="stub", max_queue=10_000)

@@ -1,0 +1,89 @@
+"""The project installed as a user installs it (a wheel in a fresh virtual environment), next to
+packages of the generic names ``fmu``, ``service`` and ``reports`` of somebody else's: the
+project's own packages are importable under names of their own, and the user's are untouched."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import textwrap
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
+                   check=True, timeout=600)
+    (whl,) = out.glob("stz_gouge-*.whl")
+    return whl
+
+
+@pytest.fixture(scope="module")
+def venv(tmp_path_factory: pytest.TempPathFactory, wheel: Path) -> Path:
+    """A fresh venv holding only the project's wheel; its dependencies come from this
+    environment's site-packages, appended after the venv's own."""
+    root = tmp_path_factory.mktemp("venv")
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(root)], check=True, timeout=120)
+    python = root / "bin" / "python"
+    where = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+    site = Path(subprocess.run([str(python), "-c", where], check=True, capture_output=True,
+                               text=True).stdout.strip())
+    with zipfile.ZipFile(wheel) as z:
+        z.extractall(site)
+    (site / "zz_dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    return root
+
+
+def _user_packages(where: Path) -> Path:
+    for name in ("fmu", "service", "reports"):
+        (where / name).mkdir(parents=True)
+        (where / name / "__init__.py").write_text(f"OWNER = 'user {name}'\n")
+    return where
+
+
+def test_the_wheel_installs_no_generic_top_level_package(wheel: Path) -> None:
+    with zipfile.ZipFile(wheel) as z:
+        tops = {n.split("/", 1)[0] for n in z.namelist() if not n.split("/", 1)[0].endswith(".dist-info")}
+        names = set(z.namelist())
+    assert tops == {"stz_core", "stz_fmu", "stz_service", "stz_reports"}
+    # what the installed commands need besides Python modules
+    assert "stz_fmu/native/src/stz_model.c" in names
+    assert any(n.startswith("stz_service/static/") and n.endswith(".html") for n in names)
+    assert "stz_core/presets/calibrated.json" in names
+
+
+def test_the_project_imports_next_to_packages_named_like_its_folders(venv: Path, tmp_path: Path) -> None:
+    user = _user_packages(tmp_path / "user")
+    code = textwrap.dedent("""
+        import fmu, reports, service
+        assert (fmu.OWNER, service.OWNER, reports.OWNER) == ("user fmu", "user service", "user reports")
+        import sys
+        import stz_core, stz_fmu.build, stz_reports.criteria, stz_service.app
+        for m in (stz_core, stz_fmu.build, stz_reports.criteria, stz_service.app):
+            assert m.__file__.startswith(sys.prefix), m.__file__  # the wheel's copy
+        print("ok")
+    """)
+    env = {**os.environ, "PYTHONPATH": str(user)}
+    out = subprocess.run([str(venv / "bin" / "python"), "-c", code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_the_installed_command_has_every_subcommand(venv: Path, tmp_path: Path) -> None:
+    user = _user_packages(tmp_path / "user")
+    env = {**os.environ, "PYTHONPATH": str(user)}
+    out = subprocess.run([str(venv / "bin" / "python"), "-m", "stz_core.cli", "--help"], cwd=tmp_path,
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    for command in ("run", "steady", "sweep", "fmu", "cosim", "serve", "report"):
+        assert command in out.stdout, command
