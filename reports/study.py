@@ -63,6 +63,7 @@ from pathlib import Path
 import numpy as np
 
 from stz_core.diagnostics import stress_drops
+from stz_core.io import json_text
 from stz_core.registry import REGISTRY, resolve
 
 from . import claims
@@ -414,7 +415,7 @@ def run_points(points: Sequence[Point], res: Resolution, path: Path, workers: in
     for k, p in enumerate(todo, 1):
         rec = evaluate_point(p, res, workers, convergence)
         with path.open("a") as f:
-            f.write(json.dumps(rec) + "\n")
+            f.write(json_text(rec, indent=None) + "\n")
             f.flush()
         spent = time.perf_counter() - t0
         log(f"[{k}/{len(todo)}] {p.label}: {rec['passed']} passed in {rec['wall_time_s']:.0f} s; "
@@ -733,7 +734,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             rec = evaluate_robust(record_point(r), r, args.workers)
             with robust_path.open("a") as f:
-                f.write(json.dumps(rec) + "\n")
+                f.write(json_text(rec, indent=None) + "\n")
             log(f"[{k}/{len(top)}] {r['label']}: {rec['robust_passed']} hold at 2N and rtol/10 "
                 f"(unsettled: {', '.join(rec['unsettled']) or 'none'}); "  # type: ignore[arg-type]
                 f"elapsed {(time.perf_counter() - t0) / 60:.1f} min")
@@ -741,7 +742,7 @@ def main(argv: list[str] | None = None) -> int:
         run_points(diffusion_points(), full_resolution(), diffusion_path, args.workers, True, log)
         rows = grid_table()
         tmp = grid_path.with_name("." + grid_path.name + ".partial")
-        tmp.write_text(json.dumps(rows, indent=1) + "\n")
+        tmp.write_text(json_text(rows, indent=1) + "\n")
         tmp.replace(grid_path)
         log(f"wrote {grid_path}")
     else:

@@ -152,3 +152,24 @@ def test_the_amended_rule_requires_every_headline_claim() -> None:
     assert study.eligible(full)
     missing = {**full, "verdicts": {**full["verdicts"], "D2": "INDETERMINATE"}}  # type: ignore[dict-item]
     assert not study.eligible(missing)
+
+
+def test_committed_study_records_are_strict_json():
+    """Every record of the study is strict JSON (no bare NaN or Infinity), as every JSON file the
+    project writes: a record with a non-finite value round-trips as null."""
+    import math
+
+    from stz_core.io import json_text
+
+    def refuse(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    folder = Path(__file__).resolve().parents[2] / "reports" / "study"
+    files = [*folder.glob("*.jsonl"), *folder.glob("*.json")]
+    assert files
+    for path in files:
+        for line in (path.read_text().splitlines() if path.suffix == ".jsonl" else [path.read_text()]):
+            if line.strip():
+                json.loads(line, parse_constant=refuse)
+    assert json.loads(json_text({"r": math.nan, "s": [math.inf, 1.0]}, indent=None),
+                      parse_constant=refuse) == {"r": None, "s": [None, 1.0]}
