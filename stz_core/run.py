@@ -21,7 +21,7 @@ from .integrators import STEP_RECORD_BYTES, LinearInputs, step_budget
 from .layer import GougeLayer, LayerState, WorkCounters
 from .loading import LoadingHistory, time_at_strain
 from .registry import resolve
-from .spec import ResolvedRun
+from .spec import ResolvedRun, RunSpec
 
 Progress = Callable[[float], None]
 
@@ -56,6 +56,9 @@ class RunResult:
     #: shear stress (Pa) at the start and after every accepted step), independent of
     #: ``output_interval``: where stress drops are measured without the output sampling.
     steps: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: What the run was asked to be (scenario, preset, the values set over them), when it
+    #: was given as a :class:`~stz_core.spec.ResolvedRun`; None for ``run(params, loading)``.
+    spec: RunSpec | None = field(default=None, repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.series[name]
@@ -103,8 +106,10 @@ def run(
             raise TypeError("run(resolved) takes its loading from the resolved run; pass no loading")
         p = dict(params.params)
         loading = params.loading
+        spec = params.spec
     else:
         p = resolve(base=params) if params is not None else resolve()
+        spec = None
     layer = GougeLayer(p, resolved=True)
     if loading is None:
         loading = LoadingHistory.constant(float(p["strain_rate"]), float(p["rho"]))
@@ -149,16 +154,17 @@ def run(
     g_in = np.interp(t_out, loading.strain_rate.times, loading.strain_rate.values)
     r_in = np.interp(t_out, loading.rho.times, loading.rho.values)
     series, chi, gpl = _outputs(layer, t_out, samples, g_in, r_in)
-    diag = run_diagnostics(
-        series["strain"], series["shear_stress"], series["localization_fraction"], series["band_width"]
-    )
-    final = LayerState(t_end, x, hint, float(g_in[-1]), float(r_in[-1]))
     rec = np.concatenate(record, axis=1)
     steps = {"time": rec[0], "strain": rec[1], "shear_stress": rec[2] * float(p["pressure"])}
+    diag = run_diagnostics(  # drops and peak on the accepted steps (diagnostics module docstring)
+        series["strain"], series["shear_stress"], series["localization_fraction"], series["band_width"],
+        steps=steps,
+    )
+    final = LayerState(t_end, x, hint, float(g_in[-1]), float(r_in[-1]))
     return RunResult(
         params=p, y=layer.grid.y, series=series, chi=chi, plastic_strain_rate=gpl,
         diagnostics=diag, counters=layer.counters, wall_time=_time.perf_counter() - t_start,
-        final_state=final, loading=loading, steps=steps,
+        final_state=final, loading=loading, steps=steps, spec=spec,
     )
 
 
