@@ -2,7 +2,7 @@
 the preset exactly the parameters the master set before the end of
 initialization, whatever their values; the others keep the preset's values.
 The case of the issue: machine_stiffness = 0 (the registry default, a rigid
-machine) under preset calibrated (4.46e9 Pa/m) ran with the spring."""
+machine) under preset calibrated (a machine spring) ran with the spring."""
 
 from __future__ import annotations
 
