@@ -45,6 +45,7 @@ def main() -> None:
         STICK_SLIP_RATE,
         STICK_SLIP_SSV,
         STICK_SLIP_STEP,
+        stick_slip_choices,
         stick_slip_parameters,
     )
 
@@ -68,7 +69,7 @@ def main() -> None:
         print(_line("fmpy simulate_ssp", res["time"] * STICK_SLIP_RATE, res["gouge.shear_stress"],
                     res["loader.velocity"]), f"({time.perf_counter() - t0:.1f} s)")
     core = run(resolve(preset="calibrated", overrides={
-        **STICK_SLIP_GOUGE, "strain_rate": STICK_SLIP_RATE, "strain_end": STICK_SLIP_RATE * stop,
+        **STICK_SLIP_GOUGE, **stick_slip_choices(), "strain_rate": STICK_SLIP_RATE, "strain_end": STICK_SLIP_RATE * stop,
         "output_interval": 1e-3}))
     print(_line("core, calibrated machine spring", core["strain"], core["shear_stress"], None))
 
