@@ -69,8 +69,8 @@ def main() -> None:
         print(_line("fmpy simulate_ssp", res["time"] * STICK_SLIP_RATE, res["gouge.shear_stress"],
                     res["loader.velocity"]), f"({time.perf_counter() - t0:.1f} s)")
     core = run(resolve(preset="calibrated", overrides={
-        **STICK_SLIP_GOUGE, **stick_slip_choices(), "strain_rate": STICK_SLIP_RATE, "strain_end": STICK_SLIP_RATE * stop,
-        "output_interval": 1e-3}))
+        **STICK_SLIP_GOUGE, **stick_slip_choices(), "strain_rate": STICK_SLIP_RATE,
+        "strain_end": STICK_SLIP_RATE * stop, "output_interval": 1e-3}))
     print(_line("core, calibrated machine spring", core["strain"], core["shear_stress"], None))
 
 
