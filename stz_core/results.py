@@ -454,7 +454,14 @@ def remove_dead_partials(target: Path) -> list[Path]:
             continue
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            # a writer that finishes unlinks its owner file before it drops the lock and then
+            # still checks and moves its folder: a lock got from a file that is no longer linked
+            # is such a writer's, alive; a dead writer's file is still linked
+            finished = os.fstat(fd).st_nlink == 0
         except OSError:  # its writer holds it
+            os.close(fd)
+            continue
+        if finished:
             os.close(fd)
             continue
         try:

@@ -167,3 +167,25 @@ def test_other_umasks_are_followed_too(tmp_path, umask):
         os.umask(old)
     for p in [*(tmp_path / "out").iterdir(), *(tmp_path / "st").iterdir()]:
         assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~umask, p
+
+
+def test_a_writer_that_finishes_while_a_cleaner_looks_keeps_its_folder(tmp_path, monkeypatch):
+    """The window found in CI: a cleaner opens a live writer's owner file, the writer then
+    finishes (unlinks the file, drops the lock) and goes on to check and move its folder; the
+    cleaner's lock now succeeds, but the folder is not a dead writer's and must stay."""
+    target = tmp_path / "out"
+    tmp = results._temp_folder(target, "new")
+    (tmp / "a.csv").write_text("x\n")
+    owner = results._claim(tmp)
+    real_open = os.open
+
+    def open_then_writer_finishes(path, *args, **kwargs):
+        fd = real_open(path, *args, **kwargs)
+        if str(path).endswith(results.OWNER):
+            results._release(tmp, owner)  # the writer finishes just after the cleaner opened
+        return fd
+
+    monkeypatch.setattr(results.os, "open", open_then_writer_finishes)
+    assert results.remove_dead_partials(target) == []
+    monkeypatch.setattr(results.os, "open", real_open)
+    assert (tmp / "a.csv").read_text() == "x\n"
