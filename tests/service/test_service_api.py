@@ -349,8 +349,9 @@ def _tiny_params():
     return resolve(overrides=TINY)
 
 
-def test_steady_is_quick_and_has_a_figure(api):
-    t0 = time.monotonic()
+def test_steady_answers_in_the_request_with_a_figure(api):
+    """POST /steady computes in the request itself (no run to follow) and serves its figure.
+    Its duration is not asserted here: speed is measured by benchmarks, never by timed tests."""
     r = api.post(
         "/steady",
         json={
@@ -358,7 +359,7 @@ def test_steady_is_quick_and_has_a_figure(api):
             "cases": ["frictional-vibrated", "frictionless-unvibrated"],
         },
     )
-    assert r.status_code == 200 and time.monotonic() - t0 < 10
+    assert r.status_code == 200
     body = r.json()
     assert body["pressure"] == 10e6
     assert {p["case"] for p in body["points"]} == {"frictional-vibrated", "frictionless-unvibrated"}
