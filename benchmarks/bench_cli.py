@@ -61,10 +61,27 @@ PROFILE_ROWS = {
 }
 
 
-def _env(root: Path = ROOT) -> dict[str, str]:
+#: Installed import names of the source tree's folders (pyproject's package-dir).
+INSTALLED_NAMES = {"stz_fmu": "fmu", "stz_service": "service", "stz_reports": "reports"}
+
+
+def _names_of(root: Path, work: Path) -> Path:
+    """A folder of links (in ``work``) that gives ``root``'s fmu/, service/ and
+    reports/ their installed names, so that a process with it on its path
+    imports all of the project from ``root``, not the installed copy
+    (PYTHONPATH comes before the editable install's finder)."""
+    links = work / "names" / str(abs(hash(str(root))))
+    links.mkdir(parents=True, exist_ok=True)
+    for name, folder in INSTALLED_NAMES.items():
+        if not (links / name).is_symlink():
+            (links / name).symlink_to(root / folder, target_is_directory=True)
+    return links
+
+
+def _env(root: Path, work: Path) -> dict[str, str]:
     """The environment of a process running the code in ``root`` (first on the path)."""
     path = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and Path(p) != ROOT]
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), *path])}
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), str(_names_of(root, work)), *path])}
 
 
 def _command(args: list[str], out: Path | None) -> list[str]:
@@ -79,7 +96,7 @@ def timed(args: list[str], with_out: bool, work: Path, root: Path = ROOT) -> tup
     before = os.times()
     t0 = time.perf_counter()
     subprocess.run(_command(args, out), check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=_env(root), cwd=work)
+                   env=_env(root, work), cwd=work)
     wall = time.perf_counter() - t0
     after = os.times()
     cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
@@ -93,8 +110,8 @@ def profile_run(work: Path) -> dict[str, float]:
         shutil.rmtree(out)
     cmd = [sys.executable, "-m", "cProfile", "-o", str(stats), "-m", "stz_core.cli", *RUN, "--out", str(out)]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(),
-                   cwd=work)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=_env(ROOT, work), cwd=work)
     rows = {"total (profiled process)": time.perf_counter() - t0}
     st = pstats.Stats(str(stats)).stats  # type: ignore[attr-defined]
     for label, (file, func) in PROFILE_ROWS.items():

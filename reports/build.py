@@ -127,15 +127,16 @@ def build_report(
             log(f"runs {k}/{n}")
 
     evidence = gather(list(presets), res, workers=workers, on_done=progress)
-    verdicts = {p: claims.evaluate(evidence[p]) for p in presets}
-    passed = {p: sum(1 for v in verdicts[p] if v.passed) for p in presets}
+    verdicts: dict[str, list[claims.Verdict]] = {}
+
+    def judge() -> None:  # in this process, while the pool draws the figures
+        verdicts.update({p: claims.evaluate(evidence[p]) for p in presets})
+
     with results.report_items(out_dir) as tmp:
         fig_dir = tmp / "figures"
-        infos: dict[str, list[figures.FigureInfo]] = {}
-        for p in presets:
-            (fig_dir / p).mkdir(parents=True)
-            infos[p] = figures.write_all(evidence[p], fig_dir / p)
-            log(f"figures of {p} written")
+        infos = figures.write_presets({p: evidence[p] for p in presets}, fig_dir, workers, meanwhile=judge)
+        log(f"figures of {', '.join(presets)} written")
+        passed = {p: sum(1 for v in verdicts[p] if v.passed) for p in presets}
         cosim_state = ("the co-simulation is not part of a --quick report" if res.name == "quick"
                        else "not run (--no-cosim)")
         if cosim and res.name != "quick":

@@ -16,8 +16,8 @@ from rounded values, never from a computed quantity compared with a threshold.
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -88,8 +88,8 @@ def steady(ev: Evidence, folder: Path) -> FigureInfo:
     """Fig. 2: homogeneous steady chi and mu against strain rate, four cases."""
     rows = [{**r, "chi": float(rounded(r["chi"])), "mu": float(rounded(r["mu"]))}
             for r in as_rows(ev.steady)]
-    for fmt in FORMATS:
-        plotting.steady_figure(folder / f"fig2-steady.{fmt}", rows, f"steady states, preset {ev.preset}")
+    plotting.steady_figure([folder / f"fig2-steady.{fmt}" for fmt in FORMATS], rows,
+                           f"steady states, preset {ev.preset}")
     write_table(folder / "fig2-steady.csv", ["case", "strain_rate", "chi", "mu"],
                 [[r["case"], r["strain_rate"], r["chi"], r["mu"]] for r in rows])
     g = [float(r["strain_rate"]) for r in rows]
@@ -418,6 +418,45 @@ ALL = (steady, stress_strain, compactivity, iv_stress_strain, iv_compactivity, l
        convergence)
 
 
+#: The figures by their drawing time, longest first (measured: the maps take
+#: about four times the single-panel figures), so that a pool ends evenly.
+BY_COST = (compactivity, iv_compactivity, iv_stress_strain, stick_slip, convergence, steady, localization,
+           stress_strain)
+
+
 def write_all(ev: Evidence, folder: Path) -> list[FigureInfo]:
     """Every figure of one preset into ``folder`` (which must exist)."""
     return [f(ev, folder) for f in ALL]
+
+
+#: The evidence a figure worker draws from, set once per worker process.
+_WORKER_EVIDENCE: dict[str, Evidence] = {}
+
+
+def _set_worker_evidence(evidence: dict[str, Evidence]) -> None:
+    _WORKER_EVIDENCE.clear()
+    _WORKER_EVIDENCE.update(evidence)
+
+
+def _draw(job: tuple[str, str, Path]) -> FigureInfo:
+    label, name, folder = job
+    return globals()[name](_WORKER_EVIDENCE[label], folder)
+
+
+def write_presets(evidence: dict[str, Evidence], folder: Path, workers: int = 1,
+                  meanwhile: Callable[[], object] | None = None) -> dict[str, list[FigureInfo]]:
+    """Every figure of every preset into ``folder / preset`` (created here), the
+    figures drawn on ``workers`` processes, longest first; ``meanwhile`` is work
+    of this process that overlaps the drawing.  The files do not depend on the
+    number of workers: each figure is drawn alone from the same evidence."""
+    from .runs import parallel_map
+
+    for label in evidence:
+        (folder / label).mkdir(parents=True)
+    # the workers need the runs only, not the perturbed copies of the claims' checks
+    plain = {label: replace(ev, perturbed={}) for label, ev in evidence.items()}
+    jobs = [(label, f.__name__, folder / label) for f in BY_COST for label in evidence]
+    drawn = dict(zip(((j[0], j[1]) for j in jobs),
+                     parallel_map(_draw, jobs, workers, meanwhile=meanwhile,
+                                  initializer=_set_worker_evidence, initargs=(plain,)), strict=True))
+    return {label: [drawn[(label, f.__name__)] for f in ALL] for label in evidence}

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -102,6 +103,8 @@ class Evidence:
 
 
 Job = tuple[str, str, dict[str, object]]
+T = TypeVar("T")
+R = TypeVar("R")
 
 
 def variant_values(scenario: str, values: Mapping[str, object]) -> dict[str, object]:
@@ -112,26 +115,54 @@ def variant_values(scenario: str, values: Mapping[str, object]) -> dict[str, obj
     return {k: v for k, v in values.items() if k not in settings}
 
 
+def parallel_map(
+    function: Callable[[T], R],
+    items: Sequence[T],
+    workers: int = DEFAULT_WORKERS,
+    on_done: Callable[[int, int], None] | None = None,
+    meanwhile: Callable[[], object] | None = None,
+    initializer: Callable[..., None] | None = None,
+    initargs: tuple[object, ...] = (),
+) -> list[R]:
+    """``[function(x) for x in items]`` on a pool of ``workers`` processes, in order.
+
+    ``meanwhile`` is called in this process once the items are handed out, so
+    that its work overlaps theirs; ``initializer(*initargs)`` runs in each
+    worker first (and here, when ``workers <= 1`` runs everything in this
+    process)."""
+    out: list[R] = []
+    if workers <= 1 or len(items) <= 1:
+        if initializer is not None:
+            initializer(*initargs)
+        if meanwhile is not None:
+            meanwhile()
+        for k, item in enumerate(items, 1):
+            out.append(function(item))
+            if on_done:
+                on_done(k, len(items))
+        return out
+    with ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=initializer,
+                             initargs=initargs) as pool:
+        futures = [pool.submit(function, item) for item in items]
+        if meanwhile is not None:
+            meanwhile()
+        for k, future in enumerate(futures, 1):
+            out.append(future.result())
+            if on_done:
+                on_done(k, len(items))
+    return out
+
+
 def run_jobs(jobs: Sequence[Job], workers: int = DEFAULT_WORKERS,
-             on_done: Callable[[int, int], None] | None = None) -> list[RunResult]:
+             on_done: Callable[[int, int], None] | None = None,
+             meanwhile: Callable[[], object] | None = None) -> list[RunResult]:
     """Run ``(scenario, preset, overrides)`` jobs on a process pool, in order.
 
     Each job is resolved once, here, before any work; the workers get the resolved
-    runs' dict form (:class:`stz_core.spec.ResolvedRun`) and resolve nothing."""
+    runs' dict form (:class:`stz_core.spec.ResolvedRun`) and resolve nothing.
+    ``meanwhile``: work of this process that overlaps the runs (:func:`parallel_map`)."""
     payloads = [RunSpec(s, p, o).resolve().to_dict() for s, p, o in jobs]
-    out: list[RunResult] = []
-    if workers <= 1:
-        for k, payload in enumerate(payloads, 1):
-            out.append(compute_point(payload))
-            if on_done:
-                on_done(k, len(jobs))
-        return out
-    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs)))) as pool:
-        for k, result in enumerate(pool.map(compute_point, payloads), 1):
-            out.append(result)
-            if on_done:
-                on_done(k, len(jobs))
-    return out
+    return parallel_map(compute_point, payloads, workers, on_done, meanwhile)
 
 
 def gather(
@@ -186,11 +217,15 @@ def gather(
                 for name in (*FIG3, *IV):
                     jobs.append((name, preset, {**variant_values(name, values), **base}))
                     keys.append((label, name, f"perturbed:{tag}"))
-    results = run_jobs(jobs, workers, on_done)
     evidence: dict[str, Evidence] = {}
-    for label, (preset, over) in labels.items():
-        sp = steady_params(preset, {k: v for k, v in over.items() if k not in ("n_cells",)})
-        evidence[label] = Evidence(label, resolution, {}, {}, steady_curves(sp, default_rates()), over, sp)
+
+    def steady_states() -> None:  # in this process, while the pool computes the runs
+        for label, (preset, over) in labels.items():
+            sp = steady_params(preset, {k: v for k, v in over.items() if k not in ("n_cells",)})
+            curves = steady_curves(sp, default_rates())
+            evidence[label] = Evidence(label, resolution, {}, {}, curves, over, sp)
+
+    results = run_jobs(jobs, workers, on_done, meanwhile=steady_states)
     for (label, name, n), result in zip(keys, results, strict=True):
         ev = evidence[label]
         if n is None:

@@ -203,9 +203,10 @@ def write_steady(
 
     with results.result_folder(Path(out_dir), results.STEADY, keep_existing=keep_existing) as tmp:
         write_csv(tmp / results.STEADY_TABLE, STEADY_COLUMNS, _steady_table(rows, missing))
-        for fmt in figure_formats:
+        if figure_formats:
             marks = {"missing": missing} if missing else {}  # figures without marks: the older call
-            steady_figure(tmp / f"{results.STEADY_FIGURE}.{fmt}", rows, title, **marks)
+            steady_figure([tmp / f"{results.STEADY_FIGURE}.{fmt}" for fmt in figure_formats], rows, title,
+                          **marks)
     return Path(out_dir)
 
 

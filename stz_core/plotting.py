@@ -65,11 +65,32 @@ def new_figure(width: float = 5.0, height: float = 3.4) -> Figure:
     return fig
 
 
-def save(fig: Figure, path: Path) -> None:
-    """Save with metadata that does not change from run to run and, for SVG,
-    ids from the fixed salt (not from the process's random state)."""
+def fix_layout(fig: Figure) -> None:
+    """Lay the figure out once, now, and keep that layout for every later save.
+
+    A constrained layout is otherwise computed again at each save (two passes
+    over every axes' ticks and labels, about as costly as drawing the figure),
+    so a figure written as PNG and SVG was laid out twice; once fixed, both
+    files show the same positions.  Call it after the last artist is added."""
     import matplotlib
 
+    engine = fig.get_layout_engine()
+    if engine is None:
+        return
+    with matplotlib.rc_context({**STYLE, "figure.autolayout": False, "figure.constrained_layout.use": False}):
+        engine.execute(fig)
+        # no engine at all (not "none", a placeholder): matplotlib's savefig
+        # draws a figure that has any engine once more before printing it
+        fig.set_layout_engine(None)
+
+
+def save(fig: Figure, path: Path) -> None:
+    """Save with metadata that does not change from run to run and, for SVG,
+    ids from the fixed salt (not from the process's random state); the layout
+    is computed at the first save and kept (:func:`fix_layout`)."""
+    import matplotlib
+
+    fix_layout(fig)
     path = Path(path)
     meta: dict[str, str | None]
     if path.suffix == ".svg":
@@ -222,14 +243,15 @@ def run_figures(
 
 
 def steady_figure(
-    path: Path,
+    path: Path | Sequence[Path],
     rows: Sequence[dict[str, object]],
     title: str = "",
     missing: Sequence[tuple[str, float]] = (),
 ) -> None:
     """chi_ss and mu_ss against strain rate, one marker style per case (Fig. 2);
     ``missing`` (case, rate) pairs without a steady state are marked by a cross
-    in the case's colour at the foot of each panel, one row per case."""
+    in the case's colour at the foot of each panel, one row per case.  ``path``
+    may be several files (one per format) of the one figure."""
     fig = new_figure(5.0, 5.5)
     ax_chi, ax_mu = fig.subplots(2, 1, sharex=True)
     for case in CASE_STYLE:
@@ -252,4 +274,5 @@ def steady_figure(
     ax_mu.legend(fontsize=7, loc="upper left")  # where mu_ss leaves room: below its rise at high rates
     if title:
         ax_chi.set_title(title)
-    save(fig, path)
+    for p in [path] if isinstance(path, str | Path) else path:
+        save(fig, p)

@@ -124,3 +124,39 @@ def test_svg_files_are_identical_across_processes_and_carry_no_date(tmp_path: Pa
     a, b = (p.read_bytes() for p in paths)
     assert a == b
     assert b"<dc:date>" not in a and b"Matplotlib v" not in a
+
+
+def _two_panels_and_a_colour_bar():
+    fig = plotting.new_figure(5.0, 3.4)
+    axes = fig.subplots(1, 2)
+    axes[0].plot([0, 1], [0, 1e6])
+    axes[0].set_ylabel("a long label of the left axis (unit)")
+    mesh = axes[1].pcolormesh(np.arange(4.0), np.arange(3.0), np.ones((3, 4)), shading="nearest")
+    fig.colorbar(mesh, ax=axes[1], label="colour")
+    fig.suptitle("title")
+    return fig
+
+
+def test_a_figure_is_laid_out_once_and_every_format_shows_matplotlibs_layout(tmp_path, monkeypatch) -> None:
+    """Saving a figure as PNG and SVG computes its constrained layout once, and
+    that layout is the one matplotlib itself gives the figure when saving it."""
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    reference = _two_panels_and_a_colour_bar()
+    reference.savefig(tmp_path / "reference.png")  # matplotlib's own path: the layout at the save
+    expected = [ax.get_position().bounds for ax in reference.axes]
+    executed: list[object] = []
+    real = ConstrainedLayoutEngine.execute
+
+    def counted(self, fig):
+        executed.append(fig)
+        return real(self, fig)
+
+    monkeypatch.setattr(ConstrainedLayoutEngine, "execute", counted)
+    fig = _two_panels_and_a_colour_bar()
+    plotting.save(fig, tmp_path / "f.png")
+    plotting.save(fig, tmp_path / "f.svg")
+    assert executed == [fig]
+    assert fig.get_layout_engine() is None
+    assert np.allclose([ax.get_position().bounds for ax in fig.axes], expected, rtol=0, atol=1e-12)
+    assert (tmp_path / "f.png").stat().st_size > 0 and "<svg" in (tmp_path / "f.svg").read_text()

@@ -177,3 +177,43 @@ def test_csv_values_are_rounded_to_the_stated_digits(evidence, drawn, tmp_path) 
         for v in row.split(","):
             digits = v.lstrip("-").replace(".", "").split("e")[0].lstrip("0")
             assert len(digits) <= figures.DIGITS, v
+
+
+def test_the_cost_order_holds_every_figure_once() -> None:
+    assert sorted(f.__name__ for f in figures.BY_COST) == sorted(f.__name__ for f in figures.ALL)
+    assert len(figures.BY_COST) == len(figures.ALL)
+
+
+def test_figures_drawn_on_two_workers_are_the_files_drawn_in_one_process(evidence, tmp_path) -> None:
+    """The report's figures are drawn on a pool, longest first; the files, their
+    captions and their order are those of one process drawing them one by one."""
+    two_presets = {"table1": evidence, "calibrated": evidence}
+    one = figures.write_presets(two_presets, tmp_path / "one", workers=1)
+    two = figures.write_presets(two_presets, tmp_path / "two", workers=2)
+    assert one == two
+    assert [f.name for f in one["table1"]] == [
+        "fig2-steady", "fig3-stress-strain", "fig4-compactivity", "fig5-iv-stress-strain",
+        "fig6-iv-compactivity", "localization", "stick-slip", "convergence"]  # the order of figures.ALL
+    files = sorted(p.relative_to(tmp_path / "one") for p in (tmp_path / "one").rglob("*") if p.is_file())
+    assert len(files) == 2 * 3 * len(figures.ALL)  # PNG, SVG and CSV of each figure of each preset
+    for f in files:
+        assert (tmp_path / "one" / f).read_bytes() == (tmp_path / "two" / f).read_bytes(), f
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_parallel_map_keeps_the_order_and_overlaps_the_meanwhile_work() -> None:
+    from stz_reports.runs import parallel_map
+
+    done: list[tuple[int, int]] = []
+    here: list[str] = []
+    items = list(range(7))
+    for workers in (1, 2):
+        done.clear()
+        here.clear()
+        out = parallel_map(_square, items, workers, on_done=lambda k, n: done.append((k, n)),
+                           meanwhile=lambda: here.append("ran"))
+        assert out == [x * x for x in items]
+        assert done == [(k, 7) for k in range(1, 8)] and here == ["ran"]
