@@ -1,5 +1,5 @@
 """Build ``StzGouge.fmu``, ``SpringBlockLoader.fmu``, their SSP system, and
-the FMI 3.0 gouge ``StzGouge3.fmu``.
+the FMI 3.0 pair ``StzGouge3.fmu`` and ``SpringBlockLoader3.fmu``.
 
 Each FMU's ``resources/`` holds
 
@@ -19,9 +19,10 @@ vendored sources are checked to contain no absolute import of ``stz_core``
 or ``fmu``.
 
 pythonfmu writes no units; :func:`stz_fmu.shared.model_description.annotate` adds them.
-The FMI 3.0 gouge is built with pythonfmu3 from :mod:`stz_fmu.pythonfmu.gouge_slave3` the
-same way, with its own private package (``stzgouge3_<hash>``, a digest of the
-modules it vendors) and :func:`stz_fmu.shared.fmi3_description.annotate3`.
+The FMI 3.0 gouge and loader are built with pythonfmu3 from
+:mod:`stz_fmu.pythonfmu.gouge_slave3` and :mod:`stz_fmu.pythonfmu.loader_slave3` the same
+way, each with its own private package (``stzgouge3_<hash>``, ``springblock3_<hash>``, a
+digest of the modules it vendors) and :func:`stz_fmu.shared.fmi3_description.annotate3`.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ from .pythonfmu.gouge_slave3 import ARRAY_OUTPUTS as GOUGE3_ARRAY_OUTPUTS
 from .pythonfmu.gouge_slave3 import StzGouge3
 from .pythonfmu.loader_slave import OUTPUTS as LOADER_OUTPUTS
 from .pythonfmu.loader_slave import SpringBlockLoader
+from .pythonfmu.loader_slave3 import SpringBlockLoader3
 from .shared import documentation, documentation3
 from .shared.fmi3_description import annotate3
 from .shared.loader_params import LOADER_REGISTRY
@@ -61,8 +63,8 @@ HERE = Path(__file__).resolve().parent
 FMU_SIDE_MODULES = (
     "__init__.py", "shared/__init__.py", "shared/clock.py", "shared/loader_params.py",
     "pythonfmu/__init__.py", "pythonfmu/fmi_variables.py", "pythonfmu/gouge_model.py",
-    "pythonfmu/gouge_slave.py", "pythonfmu/loader_slave.py", "pythonfmu/shell.py",
-    "pythonfmu/shell_base.py", "pythonfmu/spring_block.py",
+    "pythonfmu/gouge_slave.py", "pythonfmu/loader_model.py", "pythonfmu/loader_slave.py",
+    "pythonfmu/shell.py", "pythonfmu/shell_base.py", "pythonfmu/spring_block.py",
 )
 
 #: Modules of this package that run inside the FMI 3.0 FMU (no pythonfmu 0.7 import).
@@ -70,6 +72,14 @@ FMU3_SIDE_MODULES = (
     "__init__.py", "shared/__init__.py", "shared/clock.py",
     "pythonfmu/__init__.py", "pythonfmu/fmi3_variables.py", "pythonfmu/gouge_model.py",
     "pythonfmu/gouge_slave3.py", "pythonfmu/shell3.py", "pythonfmu/shell_base.py",
+)
+
+#: Modules of this package that run inside the FMI 3.0 loader (no pythonfmu 0.7 import).
+LOADER3_SIDE_MODULES = (
+    "__init__.py", "shared/__init__.py", "shared/clock.py", "shared/loader_params.py",
+    "pythonfmu/__init__.py", "pythonfmu/fmi3_variables.py", "pythonfmu/loader_model.py",
+    "pythonfmu/loader_slave3.py", "pythonfmu/shell3.py", "pythonfmu/shell_base.py",
+    "pythonfmu/spring_block.py",
 )
 
 #: Where the generated link to the vendored core replaces :mod:`stz_fmu.shared._core`.
@@ -142,6 +152,8 @@ class BuildResult:
     source_hash: str
     #: the FMI 3.0 gouge
     gouge3: Path | None = None
+    #: the FMI 3.0 loader
+    loader3: Path | None = None
 
 
 def core_directory() -> Path:
@@ -223,6 +235,11 @@ def loader_variable_info() -> dict[str, VariableInfo]:
     return info
 
 
+def loader3_variable_info() -> dict[str, VariableInfo]:
+    """Units and ranges of SpringBlockLoader3's variables: SpringBlockLoader's and the time."""
+    return {**loader_variable_info(), "time": VariableInfo("s")}
+
+
 def _rewrite_model_description(fmu_path: Path, info: Mapping[str, VariableInfo],
                                annotator: Callable[[bytes, Mapping[str, VariableInfo]], bytes] = annotate,
                                ) -> None:
@@ -286,7 +303,7 @@ def _build_one(stage: Path, package: str, module: str, cls: type, fmu_name: str,
 
 
 def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildResult:
-    """Build both FMI 2.0 FMUs, the SSP file and the FMI 3.0 gouge into ``out_dir``.
+    """Build both FMI 2.0 FMUs, the SSP file and both FMI 3.0 FMUs into ``out_dir``.
 
     ``core_dir`` is the core package to vendor (default: the installed
     ``stz_core``); it exists so that tests can build from a modified copy
@@ -315,10 +332,16 @@ def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildRe
         stage_package(stage / module3, f"{module3}_code", core, FMU3_SIDE_MODULES)
         gouge3 = _build_one(stage / module3, f"{module3}_code", module3, StzGouge3, "StzGouge3.fmu", out,
                             documentation3.GOUGE3_SUMMARY, gouge3_variable_info(), fmi3=True)
+        loader_module3 = f"springblock3_{source_hash(core, LOADER3_SIDE_MODULES, _STUB3)}"
+        (stage / loader_module3).mkdir()
+        stage_package(stage / loader_module3, f"{loader_module3}_code", core, LOADER3_SIDE_MODULES)
+        loader3 = _build_one(stage / loader_module3, f"{loader_module3}_code", loader_module3,
+                             SpringBlockLoader3, "SpringBlockLoader3.fmu", out,
+                             documentation3.LOADER3_SUMMARY, loader3_variable_info(), fmi3=True)
     gouge, loader = results
     stop = StzGouge.default_experiment.stop_time
     ssp = write_ssp(out, [gouge, loader], float(stop), {k: dict(v) for k, v in BASE_UNITS.items()})
-    return BuildResult(gouge, loader, ssp, digest, gouge3)
+    return BuildResult(gouge, loader, ssp, digest, gouge3, loader3)
 
 
 def build_native_fmus(out_dir: Path | str = "dist") -> Any:

@@ -63,13 +63,13 @@ def cmd_build(args: argparse.Namespace) -> int:
             native = build_native_fmus(args.out)
         except (CompilerMissingError, CompileError) as exc:
             raise CLIError(str(exc).splitlines()[0]) from None
-        for path in (native.gouge, native.loader, native.gouge3):
+        for path in (native.gouge, native.loader, native.gouge3, native.loader3):
             print(path)
         return 0
     from .build import build
 
     result = build(args.out)
-    for path in (result.gouge, result.loader, result.ssp, result.gouge3):
+    for path in (result.gouge, result.loader, result.ssp, result.gouge3, result.loader3):
         print(path)
     return 0
 

@@ -1,6 +1,6 @@
-"""Pack the native FMUs: ``StzGouge.fmu`` (FMI 2.0), ``SpringBlockLoader.fmu``
-(FMI 2.0) and ``StzGouge3.fmu`` (FMI 3.0), compiled with the system C compiler
-for this platform, each carrying its C sources.
+"""Pack the native FMUs: ``StzGouge.fmu`` and ``SpringBlockLoader.fmu`` (FMI 2.0),
+``StzGouge3.fmu`` and ``SpringBlockLoader3.fmu`` (FMI 3.0), compiled with the system C
+compiler for this platform, each carrying its C sources.
 
 The model description is written by the same code as the pythonfmu FMUs'
 (the slave classes' ``to_xml`` and :func:`stz_fmu.shared.model_description.annotate` /
@@ -22,12 +22,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..build import gouge3_variable_info, gouge_variable_info, loader_variable_info
+from ..build import gouge3_variable_info, gouge_variable_info, loader3_variable_info, loader_variable_info
 from ..pythonfmu.gouge_slave import OUTPUTS as GOUGE_OUTPUTS
 from ..pythonfmu.gouge_slave import StzGouge
 from ..pythonfmu.gouge_slave3 import ARRAY_OUTPUTS, StzGouge3
+from ..pythonfmu.loader_model import LoaderModel
 from ..pythonfmu.loader_slave import OUTPUTS as LOADER_OUTPUTS
 from ..pythonfmu.loader_slave import SpringBlockLoader
+from ..pythonfmu.loader_slave3 import SpringBlockLoader3
 from ..shared import documentation, documentation3
 from ..shared.fmi3_description import annotate3
 from ..shared.model_description import annotate
@@ -52,6 +54,11 @@ class NativeFmu:
     outputs: tuple[str, ...]
     arrays: tuple[str, ...] = ()
 
+    @property
+    def loader(self) -> bool:
+        """Whether this is the spring-block loader (its own parameters, no preset)."""
+        return issubclass(self.slave, LoaderModel)
+
 
 GOUGE = NativeFmu(StzGouge, "StzGouge.fmu", 2, "gouge/model.c", (*LAYER, *COMMON, "fmi2.c"),
                   tuple(n for n, _, _ in GOUGE_OUTPUTS))
@@ -59,6 +66,8 @@ GOUGE3 = NativeFmu(StzGouge3, "StzGouge3.fmu", 3, "gouge/model.c", (*LAYER, *COM
                    tuple(n for n, _, _ in GOUGE_OUTPUTS), tuple(n for n, _, _ in ARRAY_OUTPUTS))
 LOADER = NativeFmu(SpringBlockLoader, "SpringBlockLoader.fmu", 2, "loader/model.c", (*COMMON, "fmi2.c"),
                    tuple(n for n, _, _ in LOADER_OUTPUTS))
+LOADER3 = NativeFmu(SpringBlockLoader3, "SpringBlockLoader3.fmu", 3, "loader/model.c", (*COMMON, "fmi3.c"),
+                    tuple(n for n, _, _ in LOADER_OUTPUTS))
 
 _HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
             3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
@@ -74,6 +83,7 @@ class NativeBuild:
     gouge: Path
     loader: Path
     gouge3: Path | None = None
+    loader3: Path | None = None
 
 
 def fmi_headers_dir() -> Path:
@@ -89,7 +99,7 @@ def _vars_table(instance: Any, spec: NativeFmu) -> list[str]:
 
     from ..shared.loader_params import LOADER_REGISTRY
 
-    params = list(REGISTRY) if spec.slave is not SpringBlockLoader else list(LOADER_REGISTRY)
+    params = list(LOADER_REGISTRY) if spec.loader else list(REGISTRY)
     inputs = list(instance._inputs)
     types = {"Real": "VT_REAL", "Float64": "VT_REAL", "Integer": "VT_INTEGER", "Int32": "VT_INTEGER",
              "String": "VT_STRING"}
@@ -115,7 +125,7 @@ def _vars_table(instance: Any, spec: NativeFmu) -> list[str]:
 def config_source(instance: Any, spec: NativeFmu, token: str) -> str:
     """``model_config.c``: the FMU's identifier, token, variables and input defaults."""
     identifier = spec.fmu_name.removesuffix(".fmu")
-    gouge = spec.slave is not SpringBlockLoader
+    gouge = not spec.loader
     magic = int.from_bytes(hashlib.sha256(f"{identifier}/{spec.fmi}".encode()).digest()[:4], "little")
     defaults = ", ".join(f"{float(v).hex()} /* {float(v)!r} */" for v in instance._inputs.values())
     rows = _vars_table(instance, spec)
@@ -147,7 +157,8 @@ def _model_description(instance: Any, spec: NativeFmu, sources: Sequence[str]) -
         options = {"canGetAndSetFMUState": True, "canSerializeFMUState": True,
                    "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}
         root = instance.to_xml(options)
-        xml = annotate3(ET.tostring(root), gouge3_variable_info())
+        info3 = loader3_variable_info() if spec.loader else gouge3_variable_info()
+        xml = annotate3(ET.tostring(root), info3)
     root = ET.fromstring(xml)
     root.set("generationTool", "stz-gouge native FMU build (fmu/native)")
     for cs in root.iter("CoSimulation"):
@@ -204,9 +215,10 @@ def pack_one(spec: NativeFmu, out_dir: Path, stage: Path) -> Path:
     if spec.fmi == 3:
         (src / "buildDescription.xml").write_bytes(_build_description(identifier, units))
     summary = {StzGouge: documentation.GOUGE_SUMMARY, SpringBlockLoader: documentation.LOADER_SUMMARY,
-               StzGouge3: documentation3.GOUGE3_SUMMARY}[spec.slave]
+               StzGouge3: documentation3.GOUGE3_SUMMARY,
+               SpringBlockLoader3: documentation3.LOADER3_SUMMARY}[spec.slave]
     info = {StzGouge: gouge_variable_info, SpringBlockLoader: loader_variable_info,
-            StzGouge3: gouge3_variable_info}[spec.slave]()
+            StzGouge3: gouge3_variable_info, SpringBlockLoader3: loader3_variable_info}[spec.slave]()
     notes = ({"status_notes": documentation3.STATUS_NOTES3,
               "host_requirements": documentation3.HOST_REQUIREMENTS3} if spec.fmi == 3 else {})
     page = documentation.page(spec.fmu_name, summary, list(instance.vars.values()), info, **notes)
@@ -223,7 +235,7 @@ def pack_one(spec: NativeFmu, out_dir: Path, stage: Path) -> Path:
 
 
 def build_native(out_dir: Path | str = "dist", fmi3: bool = True) -> NativeBuild:
-    """Build the native FMUs into ``out_dir`` (the FMI 3.0 gouge too unless ``fmi3`` is False)."""
+    """Build the native FMUs into ``out_dir`` (the FMI 3.0 pair too unless ``fmi3`` is False)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     find_compiler()
@@ -232,4 +244,5 @@ def build_native(out_dir: Path | str = "dist", fmi3: bool = True) -> NativeBuild
         gouge = pack_one(GOUGE, out, stage)
         loader = pack_one(LOADER, out, stage)
         gouge3 = pack_one(GOUGE3, out, stage) if fmi3 else None
-    return NativeBuild(gouge, loader, gouge3)
+        loader3 = pack_one(LOADER3, out, stage) if fmi3 else None
+    return NativeBuild(gouge, loader, gouge3, loader3)

@@ -3,7 +3,7 @@ table is :func:`stz_fmu.shared.documentation.page`'s, as for FMI 2.0)."""
 
 from __future__ import annotations
 
-from .documentation import GOUGE_SUMMARY
+from .documentation import GOUGE_SUMMARY, LOADER_SUMMARY
 
 GOUGE3_SUMMARY = GOUGE_SUMMARY + """
 <p>This is the FMI 3.0 co-simulation unit (pythonfmu3).  Its scalar variables, units and parameters are
@@ -11,6 +11,12 @@ those of <code>StzGouge.fmu</code> (FMI 2.0); in addition the profiles across th
 <code>chi</code>, <code>plastic_strain_rate</code> and the cell centres <code>y</code>, each of length
 <code>n_cells</code>, a structural parameter.  A master must size these arrays by the value of
 <code>n_cells</code> it has set (or read), not by its start value.</p>
+"""
+
+LOADER3_SUMMARY = LOADER_SUMMARY + """
+<p>This is the FMI 3.0 co-simulation unit (pythonfmu3), the partner of <code>StzGouge3.fmu</code>.  Its
+variables, units and parameters are those of <code>SpringBlockLoader.fmu</code> (FMI 2.0), and so are its
+outputs at every communication point.</p>
 """
 
 STATUS_NOTES3 = """

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -134,12 +135,13 @@ def test_libcosimpy_gives_the_same_answer_as_fmpy(fmus):
     assert got[OUTPUT_NAMES.index("strain")] == pytest.approx(250.0 * n_steps * DT, rel=1e-12)
 
 
-def test_cli_build_writes_both_fmus_and_the_ssp(tmp_path, capsys):
+def test_cli_build_writes_the_fmus_and_the_ssp(tmp_path, capsys):
     assert main(["fmu", "build", "--out", str(tmp_path / "dist")]) == 0
     names = {p.name for p in (tmp_path / "dist").iterdir()}
-    assert names == {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGougeSpringBlock.ssp", "StzGouge3.fmu"}
-    printed = capsys.readouterr().out
-    assert "StzGouge.fmu" in printed and "StzGouge3.fmu" in printed
+    assert names == {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGougeSpringBlock.ssp", "StzGouge3.fmu",
+                     "SpringBlockLoader3.fmu"}
+    printed = capsys.readouterr().out.split()
+    assert sorted(Path(line).name for line in printed) == sorted(names)
 
 
 def test_cli_cosim_writes_csv_and_figure(tmp_path):

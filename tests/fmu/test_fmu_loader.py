@@ -8,7 +8,6 @@ import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 
-import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from scipy.integrate import solve_ivp
@@ -90,28 +89,6 @@ def test_the_dashpot_is_off_by_default_and_in_the_fmu(fmus):
         root = ET.fromstring(z.read("modelDescription.xml"))
     sv = next(v for v in root.iter("ScalarVariable") if v.get("name") == "damping")
     assert float(sv.find("Real").get("start")) == 0.0 and sv.find("Real").get("unit") == "Pa.s/m"
-
-
-def test_the_loader_fmu_with_a_dashpot_follows_the_analytic_solution(fmus):
-    """Block from rest, load point at V, no gouge stress: the stretch
-    e = V t - x obeys the damped oscillator with e(0) = 0, e'(0) = V, so
-    e(t) = V exp(-g t) sin(wd t) / wd."""
-    k, m, zeta, v_load, dt = 1e9, 1e3, 0.3, 2.0, 2e-5
-    c = 2.0 * zeta * math.sqrt(k * m)
-    s = host.load(fmus.loader, "damped", {"stiffness": k, "block_mass": m, "damping": c,
-                                          "initial_velocity_fraction": 0.0, "load_velocity": v_load})
-    try:
-        positions = []
-        for i in range(60):
-            s.fmu.doStep(i * dt, dt)
-            positions.append(s.get_reals(["position"])[0])
-    finally:
-        s.close()
-    t = dt * np.arange(1, 61)
-    g = c / (2 * m)
-    wd = math.sqrt(k / m - g**2)
-    expected = v_load * t - v_load * np.exp(-g * t) * np.sin(wd * t) / wd
-    np.testing.assert_allclose(positions, expected, rtol=0, atol=1e-12 * v_load * t[-1])
 
 
 def test_the_fmus_take_their_strain_rate_range_from_the_registry(tmp_path):

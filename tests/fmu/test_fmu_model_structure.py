@@ -15,7 +15,7 @@ from fmpy.validation import validate_fmu
 from stz_fmu.shared.fmi3_description import declare_dependencies3
 from stz_fmu.shared.model_description import ModelDescriptionError, declare_dependencies
 
-FMUS = ("gouge", "gouge3", "loader")
+FMUS = ("gouge", "gouge3", "loader", "loader3")
 
 
 def _xml(path) -> ET.Element:
