@@ -2,7 +2,10 @@
 (tests/fmu/c_master/cosim_master.c, compiled here with the system C compiler)
 runs the native StzGouge on the native SpringBlockLoader through a stick-slip
 case with the coupling of ``stz cosim``, and must give ``stz cosim``'s answer;
-the libraries in the master's memory map must include no libpython."""
+the libraries in the master's memory map must include no libpython.  Its FMI 3.0
+twin (cosim_master3.c) runs the native FMI 3.0 pair through the same case and
+must give the FMI 2.0 master's numbers to the bit, with the chi array read each
+step."""
 
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from stz_core.diagnostics import stress_drops
 from stz_core.registry import resolve
 
 MASTER = Path(__file__).with_name("c_master") / "cosim_master.c"
+MASTER3 = Path(__file__).with_name("c_master") / "cosim_master3.c"
 GOUGE = {"preset": "calibrated", "n_cells": 20}
 LOADER = {"stiffness": 5e9, "load_velocity": 0.2, "block_mass": 1e5}
 DT, N = 5e-4, 400
@@ -36,34 +40,42 @@ def native(tmp_path_factory):
     return native_fmus(tmp_path_factory)
 
 
-def compile_master(tmp_path: Path) -> Path:
-    """The C master, built with the system C compiler."""
+def compile_master(tmp_path: Path, source: Path = MASTER) -> Path:
+    """A C master, built with the system C compiler."""
     cc = shutil.which("cc")
     assert cc, "a C compiler is needed to build the test master"
-    exe = tmp_path / "cosim_master"
-    subprocess.run([cc, "-std=c99", "-O1", "-g", "-Wall", "-Werror", "-o", str(exe), str(MASTER), "-ldl"],
+    exe = tmp_path / source.stem
+    subprocess.run([cc, "-std=c99", "-O1", "-g", "-Wall", "-Werror", "-o", str(exe), str(source), "-ldl"],
                    check=True, capture_output=True, text=True)
     return exe
 
 
 def _unpack(fmu: Path, into: Path) -> tuple[str, str, str, dict[str, object]]:
+    """The binary, the resources (an FMI 2.0 URI, an FMI 3.0 path), the token and the variables."""
     with zipfile.ZipFile(fmu) as z:
         z.extractall(into)
     md = read_model_description(str(fmu))
-    binary = into / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-    return str(binary), (into / "resources").as_uri(), md.guid, {v.name: v for v in md.modelVariables}
+    platform = "linux64" if md.fmiVersion == "2.0" else "x86_64-linux"
+    binary = into / "binaries" / platform / f"{md.coSimulation.modelIdentifier}.so"
+    resources = (into / "resources").as_uri() if md.fmiVersion == "2.0" else f"{into / 'resources'}/"
+    return str(binary), resources, md.guid, {v.name: v for v in md.modelVariables}
 
 
-def master_command(exe: Path, native, tmp_path: Path, n_steps: int = N) -> tuple[list[str], list[str]]:
-    """The master's command line for the stick-slip case, and its output columns."""
-    g_bin, g_uri, g_guid, gv = _unpack(native.gouge, tmp_path / "gouge")
-    l_bin, l_uri, l_guid, lv = _unpack(native.loader, tmp_path / "loader")
+def master_command(exe: Path, native, tmp_path: Path, n_steps: int = N,
+                   fmi: int = 2) -> tuple[list[str], list[str]]:
+    """The master's command line for the stick-slip case, and its output columns
+    (:data:`COLUMNS`; with ``fmi=3`` the FMI 3.0 pair, and the gouge's chi array after them)."""
+    gouge, loader = (native.gouge, native.loader) if fmi == 2 else (native.gouge3, native.loader3)
+    g_bin, g_uri, g_guid, gv = _unpack(gouge, tmp_path / f"gouge{fmi}")
+    l_bin, l_uri, l_guid, lv = _unpack(loader, tmp_path / f"loader{fmi}")
     lvalues = loader_start_values(resolve(preset="calibrated", overrides={"n_cells": 20}), LOADER)
     sets = [f"gS:{gv['preset'].valueReference}={GOUGE['preset']}",
             f"gI:{gv['n_cells'].valueReference}={GOUGE['n_cells']}",
             *(f"lR:{lv[k].valueReference}={v!r}" for k, v in lvalues.items())]
     outs = [f"og:{gv[c].valueReference}" if c in GOUGE_COLUMNS else f"ol:{lv[c].valueReference}"
             for c in COLUMNS]
+    if fmi == 3:
+        outs += [f"og:{gv['chi_max'].valueReference}", f"ag:{gv['chi'].valueReference}:{GOUGE['n_cells']}"]
     cmd = [str(exe), g_bin, g_uri, g_guid, l_bin, l_uri, l_guid, repr(DT), str(n_steps),
            str(gv["shear_stress"].valueReference), str(gv["strain_rate"].valueReference),
            str(lv["shear_stress"].valueReference), str(lv["strain_rate"].valueReference), *sets, *outs]
@@ -103,3 +115,28 @@ def test_a_c_master_without_python_runs_the_native_pair_like_stz_cosim(native, f
     ref_s = np.array([float(r["shear_stress"]) for r in rows])
     ref_events = stress_drops(np.array([float(r["strain"]) for r in rows]), ref_s, 0.01 * ref_s.max())
     assert len(events) == len(ref_events) >= 3  # a stick-slip run, event for event
+
+
+def test_a_c_master_without_python_runs_the_native_fmi3_pair_like_the_fmi2_pair(native, tmp_path):
+    """The same case through FMI 3.0: the FMI 2.0 master's columns to the bit,
+    no libpython in the process, and the chi array read each step, whose largest
+    value is the scalar chi_max."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
+    env["MAPS_OUT"] = str(tmp_path / "maps3.txt")
+    cmd2, _ = master_command(compile_master(tmp_path), native, tmp_path)
+    cmd3, binaries = master_command(compile_master(tmp_path, MASTER3), native, tmp_path, fmi=3)
+    two = subprocess.run(cmd2, env=env, capture_output=True, text=True, timeout=120)
+    three = subprocess.run(cmd3, env=env, capture_output=True, text=True, timeout=120)
+    assert two.returncode == 0 and three.returncode == 0, (two.stderr[-1000:], three.stderr[-1000:])
+    mapped = {line.split()[5] for line in (tmp_path / "maps3.txt").read_text().splitlines()
+              if len(line.split()) > 5}
+    assert not [p for p in mapped if Path(p).name.startswith("libpython")], sorted(mapped)
+    assert set(binaries) <= mapped
+    rows2 = [line.split(",") for line in two.stdout.split()]
+    rows3 = [line.split(",") for line in three.stdout.split()]
+    assert len(rows3) == len(rows2) == N + 1
+    width = 1 + len(COLUMNS)
+    assert [r[:width] for r in rows3] == rows2  # the same digits, every column, every point
+    for r in rows3:
+        chi = [float(x) for x in r[width + 1:]]
+        assert len(chi) == GOUGE["n_cells"] and max(chi) == float(r[width])
