@@ -321,9 +321,13 @@ class Sequence:
         else:
             self.check(f"{call}(vr {vr})", lambda: fn([vr], value), True)
         if call == "getReal":
-            got = self.fmu.getReal([vr])[0]
+            got = self.read_unknown_real(vr)
             if not math.isnan(got):
                 self.violations.append(f"getReal(vr {vr}) read {got!r}, expected NaN")
+
+    def read_unknown_real(self, vr: int) -> float:
+        """The value a refused getReal of the unknown reference ``vr`` leaves: NaN."""
+        return self.fmu.getReal([vr])[0]
 
     def op_wrong_type(self) -> None:
         name = self.rng.choice(self.spec["outputs"])
@@ -405,8 +409,12 @@ class Sequence:
         for handle, _, _ in self.states:
             self.fmu.freeFMUstate(handle)
         if self.rng.random() < 0.9:  # sometimes the host exits with the instance alive
-            self.fmu.terminate()
-            self.fmu.freeInstance()
+            self.finish()
+
+    def finish(self) -> None:
+        """Terminate and free the instance (pythonfmu's binary answers terminate in any phase)."""
+        self.fmu.terminate()
+        self.fmu.freeInstance()
 
 
 def child(fmu_dir: Path, seed: int, out: Path) -> int:

@@ -29,7 +29,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import fmu_call_sequences as seq
-from fmu_call_sequences import UNKNOWN_VRS, FMICallException, Sequence
+from fmu_call_sequences import FMICallException, Sequence
 
 ERROR, DISCARD = 3, 2
 
@@ -87,43 +87,24 @@ class NativeSequence(Sequence):
             return
         super().op_exit()
 
-    def op_unknown(self) -> None:
-        vr = self.rng.choice(UNKNOWN_VRS)
-        call = self.rng.choice(["getReal", "setReal", "getInteger", "setInteger", "getString", "setString"])
-        fn = getattr(self.fmu, call)
-        value = {"Real": [1.0], "Integer": [3], "String": ["x"]}[call[3:]]
-        if call.startswith("get"):
-            self.check(f"{call}(vr {vr})", lambda: fn([vr]), True)
-        else:
-            self.check(f"{call}(vr {vr})", lambda: fn([vr], value), True)
-        if call == "getReal":  # the value written for an unknown reference is NaN
-            out = (ctypes.c_double * 1)(0.0)
-            refs = (ctypes.c_uint * 1)(vr)
-            self.fmu.dll.fmi2GetReal(self.fmu.component, refs, 1, out)
-            if not math.isnan(out[0]):
-                self.violations.append(f"getReal(vr {vr}) read {out[0]!r}, expected NaN")
+    def read_unknown_real(self, vr: int) -> float:
+        """The value written for an unknown reference (NaN), read past fmpy, which
+        raises on the refusal before returning the buffer."""
+        out = (ctypes.c_double * 1)(0.0)
+        refs = (ctypes.c_uint * 1)(vr)
+        self.fmu.dll.fmi2GetReal(self.fmu.component, refs, 1, out)
+        return out[0]
 
     def op_bad_state(self) -> None:
         blob = self.rng.choice([b"garbage", b"", b"[1, 2]", b"STZNFMU1" + b"\0" * 40, b"\xff\xfe" * 50])
         self.check(f"deSerializeFMUstate({blob[:30]!r})", lambda: self.fmu.deSerializeFMUstate(blob), True)
         self.check("setFMUstate(NULL)", lambda: self.fmu.setFMUstate(ctypes.c_void_p(None)), True)
 
-    def run(self, n_calls: int) -> None:
-        for name, value in self.spec["start"].items():
-            if self.rng.random() < 0.8:
-                self.slave.set({name: value})
-                self.oracle.values[name] = value
-        names = [n for n, _ in self.OPS]
-        weights = [w for _, w in self.OPS]
-        for _ in range(n_calls):
-            getattr(self, self.rng.choices(names, weights)[0])()
-        for handle, _, _ in self.states:
-            self.fmu.freeFMUstate(handle)
-        if self.rng.random() < 0.9:  # sometimes the host exits with the instance alive
-            if self.oracle.phase == "step":
-                self.fmu.terminate()
-            self.fmu.freeInstance()
-
+    def finish(self) -> None:
+        """Terminate (the native FMUs refuse it outside step mode) and free the instance."""
+        if self.oracle.phase == "step":
+            self.fmu.terminate()
+        self.fmu.freeInstance()
 
 if __name__ == "__main__":
     seq.Sequence = NativeSequence  # the runner's child() builds its sequences from this name

@@ -2,7 +2,8 @@
 in a fresh HOME with empty numba and matplotlib caches (a new process, as on a
 fresh machine), gives byte for byte the committed reference, also when numba
 compiles the engine for a generic x86-64 processor (``NUMBA_CPU_NAME=generic``,
-no processor-specific instructions).
+no processor-specific instructions) and numpy runs without its dispatched
+AVX2/AVX-512 loops (``NPY_DISABLE_CPU_FEATURES``).
 
 The reference (``tests/reports/data/report-bytes/``) is the SHA-256 of every
 file of that report, with its ``claims.md`` and ``README.md`` kept in full for
@@ -129,9 +130,23 @@ def test_report_in_a_fresh_home_matches_the_reference(tmp_path: Path) -> None:
     _compare(tmp_path / "report")
 
 
+def numpy_baseline_env() -> dict[str, str]:
+    """``NPY_DISABLE_CPU_FEATURES`` naming every optimization numpy dispatches to
+    on this machine (AVX2, AVX-512, ...): numpy then runs its baseline loops, as
+    on an older processor.  Its exp, log and tanh give other last bits there
+    (the steady states of Fig. 2 move by up to 4e-13 relative on this machine),
+    which the report's rounding must absorb."""
+    from numpy._core import _multiarray_umath as umath
+
+    found = [name for name in umath.__cpu_dispatch__ if umath.__cpu_features__.get(name)]
+    return {"NPY_DISABLE_CPU_FEATURES": " ".join(found)} if found else {}
+
+
 @pytest.mark.slow
 def test_report_with_a_generic_processor_target_matches_the_reference(tmp_path: Path) -> None:
-    build(tmp_path / "report", tmp_path / "scratch", {"NUMBA_CPU_NAME": "generic"})
+    """numba compiles the engine for a generic x86-64 processor and numpy runs
+    its baseline loops (:func:`numpy_baseline_env`): another machine's code paths."""
+    build(tmp_path / "report", tmp_path / "scratch", {"NUMBA_CPU_NAME": "generic", **numpy_baseline_env()})
     _compare(tmp_path / "report")
 
 
