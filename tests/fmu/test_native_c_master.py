@@ -2,10 +2,10 @@
 (tests/fmu/c_master/cosim_master.c, compiled here with the system C compiler)
 runs the native StzGouge on the native SpringBlockLoader through a stick-slip
 case with the coupling of ``stz cosim``, and must give ``stz cosim``'s answer;
-the libraries in the master's memory map must include no libpython.  Its FMI 3.0
-twin (cosim_master3.c) runs the native FMI 3.0 pair through the same case and
-must give the FMI 2.0 master's numbers to the bit, with the chi array read each
-step."""
+the libraries in the master's memory map must include no libpython.  The same
+master compiled for FMI 3.0 (``-DFMI3``) runs the native FMI 3.0 pair through the
+same case and must give the FMI 2.0 master's numbers to the bit, with the chi
+array read each step."""
 
 from __future__ import annotations
 
@@ -27,7 +27,6 @@ from stz_core.diagnostics import stress_drops
 from stz_core.registry import resolve
 
 MASTER = Path(__file__).with_name("c_master") / "cosim_master.c"
-MASTER3 = Path(__file__).with_name("c_master") / "cosim_master3.c"
 GOUGE = {"preset": "calibrated", "n_cells": 20}
 LOADER = {"stiffness": 5e9, "load_velocity": 0.2, "block_mass": 1e5}
 DT, N = 5e-4, 400
@@ -40,13 +39,14 @@ def native(tmp_path_factory):
     return native_fmus(tmp_path_factory)
 
 
-def compile_master(tmp_path: Path, source: Path = MASTER) -> Path:
-    """A C master, built with the system C compiler."""
+def compile_master(tmp_path: Path, fmi: int = 2) -> Path:
+    """The C master for FMI ``fmi`` (2.0, or 3.0 with ``-DFMI3``), built with the system C compiler."""
     cc = shutil.which("cc")
     assert cc, "a C compiler is needed to build the test master"
-    exe = tmp_path / source.stem
-    subprocess.run([cc, "-std=c99", "-O1", "-g", "-Wall", "-Werror", "-o", str(exe), str(source), "-ldl"],
-                   check=True, capture_output=True, text=True)
+    exe = tmp_path / f"cosim_master{fmi}"
+    flags = ["-DFMI3"] if fmi == 3 else []
+    subprocess.run([cc, "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", *flags, "-o", str(exe),
+                    str(MASTER), "-ldl"], check=True, capture_output=True, text=True)
     return exe
 
 
@@ -124,7 +124,7 @@ def test_a_c_master_without_python_runs_the_native_fmi3_pair_like_the_fmi2_pair(
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
     env["MAPS_OUT"] = str(tmp_path / "maps3.txt")
     cmd2, _ = master_command(compile_master(tmp_path), native, tmp_path)
-    cmd3, binaries = master_command(compile_master(tmp_path, MASTER3), native, tmp_path, fmi=3)
+    cmd3, binaries = master_command(compile_master(tmp_path, 3), native, tmp_path, fmi=3)
     two = subprocess.run(cmd2, env=env, capture_output=True, text=True, timeout=120)
     three = subprocess.run(cmd3, env=env, capture_output=True, text=True, timeout=120)
     assert two.returncode == 0 and three.returncode == 0, (two.stderr[-1000:], three.stderr[-1000:])

@@ -17,7 +17,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.build import build_platform_binary
 from native_fixtures import native_fmus
-from test_native_c_master import MASTER, MASTER3, compile_master, master_command
+from test_native_c_master import compile_master, master_command
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +52,7 @@ def test_fmpys_source_build_compiles_the_shipped_sources_to_the_same_answers(nat
 def test_the_native_fmus_under_valgrind_have_no_invalid_access_and_no_leak(native, tmp_path, fmi):
     valgrind = shutil.which("valgrind")
     assert valgrind, "valgrind is needed for this test"
-    exe = compile_master(tmp_path, MASTER if fmi == 2 else MASTER3)
+    exe = compile_master(tmp_path, fmi)
     cmd, _ = master_command(exe, native, tmp_path, n_steps=20, fmi=fmi)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD"))}
     env["CYCLES"] = "100"

@@ -1,76 +1,134 @@
-/* A plain C FMI 2.0 co-simulation master (no Python anywhere): the gouge FMU on
- * the spring-block loader FMU with the coupling of fmu/cosim.py (each step the
+/* A plain C co-simulation master (no Python anywhere): the gouge FMU on the
+ * spring-block loader FMU with the coupling of fmu/hosts/cosim.py (each step the
  * loader gets the gouge's stress at t and steps, then the gouge gets the
- * loader's strain rate for the same step and steps).
+ * loader's strain rate for the same step and steps).  FMI 2.0; FMI 3.0 when
+ * compiled with -DFMI3 (the FMI calls are in the two adapter sections below,
+ * the master itself is one).
  *
- * usage: cosim_master GOUGE_SO GOUGE_URI GOUGE_GUID LOADER_SO LOADER_URI LOADER_GUID DT N_STEPS
+ * usage: cosim_master GOUGE_SO GOUGE_RES GOUGE_TOKEN LOADER_SO LOADER_RES LOADER_TOKEN DT N_STEPS
  *            G_STRESS_VR G_RATE_IN_VR L_STRESS_IN_VR L_RATE_VR [SET ...] [OUT ...]
+ *   RES: the resources as a file URI (FMI 2.0) or a folder path ending in / (FMI 3.0)
+ *   TOKEN: the guid (FMI 2.0) or instantiationToken (FMI 3.0)
  *   SET: gR:VR=VALUE, gI:VR=VALUE, gS:VR=TEXT (gouge), lR:VR=VALUE (loader)
- *   OUT: og:VR or ol:VR, the columns printed after the time, in order
+ *   OUT: og:VR or ol:VR, a Real/Float64 column printed after the time, in order;
+ *        ag:VR:N (FMI 3.0 only), the N values of the gouge's Float64 array VR as N columns
  * prints one CSV line per communication point.  With MAPS_OUT set, the
  * process's memory map is copied there after the run (the loaded libraries);
  * with CYCLES=n, both FMUs are first instantiated and freed n times.
  * Exit status: 0 on success, 2 on a usage error, 3 when an FMU refuses a call.
  */
-#include <dlfcn.h>
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
+#include <stddef.h>
 #include <string.h>
 
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef const char *fmi2String;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+#include "common.h"
+
+#ifdef FMI3
+/* ------------------------------------------------------------ FMI 3.0 calls */
+#include <stdbool.h>
+#include <stdint.h>
+
+typedef void *fmi3Instance;
+typedef uint32_t vref;
+typedef void (*fmi3LogMessageCallback)(void *, int, const char *, const char *);
+
+typedef struct {
+    void *lib;
+    fmi3Instance (*instantiate)(const char *, const char *, const char *, bool, bool, bool, bool,
+                                const vref *, size_t, void *, fmi3LogMessageCallback, void *);
+    int (*enter)(fmi3Instance, bool, double, double, bool, double);
+    int (*exit_)(fmi3Instance);
+    int (*terminate)(fmi3Instance);
+    void (*free_)(fmi3Instance);
+    int (*set_float64)(fmi3Instance, const vref *, size_t, const double *, size_t);
+    int (*get_float64)(fmi3Instance, const vref *, size_t, double *, size_t);
+    int (*set_int32)(fmi3Instance, const vref *, size_t, const int32_t *, size_t);
+    int (*set_string)(fmi3Instance, const vref *, size_t, const char *const *, size_t);
+    int (*do_step)(fmi3Instance, double, double, bool, bool *, bool *, bool *, double *);
+    void *c;
+} fmu;
+
+static void logger(void *env, int status, const char *category, const char *message) {
+    (void)env;
+    fprintf(stderr, "%s status %d: %s\n", category ? category : "", status, message ? message : "");
+}
+
+static void load(fmu *f, const char *path) {
+    f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!f->lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        exit(3);
+    }
+    *(void **)&f->instantiate = sym(f->lib, "fmi3InstantiateCoSimulation");
+    *(void **)&f->enter = sym(f->lib, "fmi3EnterInitializationMode");
+    *(void **)&f->exit_ = sym(f->lib, "fmi3ExitInitializationMode");
+    *(void **)&f->terminate = sym(f->lib, "fmi3Terminate");
+    *(void **)&f->free_ = sym(f->lib, "fmi3FreeInstance");
+    *(void **)&f->set_float64 = sym(f->lib, "fmi3SetFloat64");
+    *(void **)&f->get_float64 = sym(f->lib, "fmi3GetFloat64");
+    *(void **)&f->set_int32 = sym(f->lib, "fmi3SetInt32");
+    *(void **)&f->set_string = sym(f->lib, "fmi3SetString");
+    *(void **)&f->do_step = sym(f->lib, "fmi3DoStep");
+}
+
+static void *instantiate(fmu *f, const char *name, const char *token, const char *resources) {
+    return f->instantiate(name, token, resources, false, true, false, false, NULL, 0, NULL, logger, NULL);
+}
+static int prepare(fmu *f) { (void)f; return 0; }
+static int initialize(fmu *f) {
+    int s = f->enter(f->c, false, 0.0, 0.0, false, 0.0);
+    return s ? s : f->exit_(f->c);
+}
+static int set_real(fmu *f, vref vr, double v) { return f->set_float64(f->c, &vr, 1, &v, 1); }
+static int set_int(fmu *f, vref vr, int v) { int32_t x = v; return f->set_int32(f->c, &vr, 1, &x, 1); }
+static int set_text(fmu *f, vref vr, const char *v) { return f->set_string(f->c, &vr, 1, &v, 1); }
+static int get_reals(fmu *f, vref vr, double *out, size_t n) { return f->get_float64(f->c, &vr, 1, out, n); }
+static int step(fmu *f, double t, double h) {
+    bool event = false, stop = false, early = false;
+    double last = 0.0;
+    return f->do_step(f->c, t, h, true, &event, &stop, &early, &last);
+}
+#define ARRAYS 1
+#else
+/* ------------------------------------------------------------ FMI 2.0 calls */
+typedef unsigned int vref;
 typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
 typedef struct {
-    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+    void (*logger)(void *, const char *, int, const char *, const char *, ...);
     void *(*allocateMemory)(size_t, size_t);
     void (*freeMemory)(void *);
-    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
-    fmi2ComponentEnvironment componentEnvironment;
+    void (*stepFinished)(void *, int);
+    void *componentEnvironment;
 } fmi2CallbackFunctions;
 
 typedef struct {
     void *lib;
-    fmi2Component (*instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
-                                 fmi2Boolean, fmi2Boolean);
-    fmi2Status (*setup)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
-    fmi2Status (*enter)(fmi2Component);
-    fmi2Status (*exit_)(fmi2Component);
-    fmi2Status (*terminate)(fmi2Component);
-    void (*free_)(fmi2Component);
-    fmi2Status (*set_real)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Real *);
-    fmi2Status (*get_real)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
-    fmi2Status (*set_integer)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Integer *);
-    fmi2Status (*set_string)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2String *);
-    fmi2Status (*do_step)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-    fmi2Component c;
+    void *(*instantiate)(const char *, fmi2Type, const char *, const char *, const fmi2CallbackFunctions *, int,
+                         int);
+    int (*setup)(void *, int, double, double, int, double);
+    int (*enter)(void *);
+    int (*exit_)(void *);
+    int (*terminate)(void *);
+    void (*free_)(void *);
+    int (*set_real)(void *, const vref *, size_t, const double *);
+    int (*get_real)(void *, const vref *, size_t, double *);
+    int (*set_integer)(void *, const vref *, size_t, const int *);
+    int (*set_string)(void *, const vref *, size_t, const char *const *);
+    int (*do_step)(void *, double, double, int);
+    void *c;
 } fmu;
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...) {
+static void logger(void *env, const char *name, int status, const char *category, const char *message, ...) {
     va_list ap;
     (void)env;
     va_start(ap, message);
-    fprintf(stderr, "[%s] %s status %d: ", name, category, (int)status);
+    fprintf(stderr, "[%s] %s status %d: ", name, category, status);
     vfprintf(stderr, message, ap);
     fprintf(stderr, "\n");
     va_end(ap);
 }
 
-static void *sym(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(3);
-    }
-    return f;
-}
+static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
 
 static void load(fmu *f, const char *path) {
     f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
@@ -91,27 +149,37 @@ static void load(fmu *f, const char *path) {
     *(void **)&f->do_step = sym(f->lib, "fmi2DoStep");
 }
 
-#define CHECK(call)                                                  \
-    do {                                                             \
-        fmi2Status s_ = (call);                                      \
-        if (s_ != fmi2OK) {                                          \
-            fprintf(stderr, "%s returned status %d\n", #call, s_);   \
-            return 3;                                                \
-        }                                                            \
-    } while (0)
+static void *instantiate(fmu *f, const char *name, const char *token, const char *resources) {
+    return f->instantiate(name, fmi2CoSimulation, token, resources, &CALLBACKS, 0, 0);
+}
+static int prepare(fmu *f) { return f->setup(f->c, 0, 0.0, 0.0, 0, 0.0); }
+static int initialize(fmu *f) {
+    int s = f->enter(f->c);
+    return s ? s : f->exit_(f->c);
+}
+static int set_real(fmu *f, vref vr, double v) { return f->set_real(f->c, &vr, 1, &v); }
+static int set_int(fmu *f, vref vr, int v) { return f->set_integer(f->c, &vr, 1, &v); }
+static int set_text(fmu *f, vref vr, const char *v) { return f->set_string(f->c, &vr, 1, &v); }
+static int get_reals(fmu *f, vref vr, double *out, size_t n) {
+    return n == 1 ? f->get_real(f->c, &vr, 1, out) : 3; /* FMI 2.0 has no arrays */
+}
+static int step(fmu *f, double t, double h) { return f->do_step(f->c, t, h, 1); }
+#define ARRAYS 0
+#endif
 
-static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
-
+/* ------------------------------------------------------------ the master */
 int main(int argc, char **argv) {
     fmu g, l;
     int i, k, n_steps, n_out = 0, cycles;
-    double dt, t = 0.0;
-    fmi2ValueReference vr_g_stress, vr_g_rate_in, vr_l_stress_in, vr_l_rate;
+    double dt, t = 0.0, *values;
+    size_t most = 1;
+    vref vr_g_stress, vr_g_rate_in, vr_l_stress_in, vr_l_rate;
     char out_which[64];
-    fmi2ValueReference out_vr[64];
+    vref out_vr[64];
+    size_t out_n[64];
     const char *maps = getenv("MAPS_OUT"), *cyc = getenv("CYCLES");
     if (argc < 13) {
-        fprintf(stderr, "usage: %s GOUGE_SO GOUGE_URI GOUGE_GUID LOADER_SO LOADER_URI LOADER_GUID DT N_STEPS "
+        fprintf(stderr, "usage: %s GOUGE_SO GOUGE_RES GOUGE_TOKEN LOADER_SO LOADER_RES LOADER_TOKEN DT N_STEPS "
                         "G_STRESS_VR G_RATE_IN_VR L_STRESS_IN_VR L_RATE_VR [SET...] [OUT...]\n", argv[0]);
         return 2;
     }
@@ -119,83 +187,77 @@ int main(int argc, char **argv) {
     load(&l, argv[4]);
     dt = atof(argv[7]);
     n_steps = atoi(argv[8]);
-    vr_g_stress = (fmi2ValueReference)strtoul(argv[9], NULL, 10);
-    vr_g_rate_in = (fmi2ValueReference)strtoul(argv[10], NULL, 10);
-    vr_l_stress_in = (fmi2ValueReference)strtoul(argv[11], NULL, 10);
-    vr_l_rate = (fmi2ValueReference)strtoul(argv[12], NULL, 10);
+    vr_g_stress = (vref)strtoul(argv[9], NULL, 10);
+    vr_g_rate_in = (vref)strtoul(argv[10], NULL, 10);
+    vr_l_stress_in = (vref)strtoul(argv[11], NULL, 10);
+    vr_l_rate = (vref)strtoul(argv[12], NULL, 10);
     cycles = cyc ? atoi(cyc) : 0;
     for (i = 0; i < cycles; i++) { /* instantiate and free, for the leak check */
-        fmi2Component a = g.instantiate("cycle", fmi2CoSimulation, argv[3], argv[2], &CALLBACKS, 0, 0);
-        fmi2Component b = l.instantiate("cycle", fmi2CoSimulation, argv[6], argv[5], &CALLBACKS, 0, 0);
-        if (!a || !b) return 3;
-        g.free_(a);
-        l.free_(b);
+        g.c = instantiate(&g, "cycle", argv[3], argv[2]);
+        l.c = instantiate(&l, "cycle", argv[6], argv[5]);
+        if (!g.c || !l.c) return 3;
+        g.free_(g.c);
+        l.free_(l.c);
     }
-    g.c = g.instantiate("gouge", fmi2CoSimulation, argv[3], argv[2], &CALLBACKS, 0, 0);
-    l.c = l.instantiate("loader", fmi2CoSimulation, argv[6], argv[5], &CALLBACKS, 0, 0);
+    g.c = instantiate(&g, "gouge", argv[3], argv[2]);
+    l.c = instantiate(&l, "loader", argv[6], argv[5]);
     if (!g.c || !l.c) {
-        fprintf(stderr, "fmi2Instantiate failed\n");
+        fprintf(stderr, "instantiation failed\n");
         return 3;
     }
-    CHECK(g.setup(g.c, 0, 0.0, 0.0, 0, 0.0));
-    CHECK(l.setup(l.c, 0, 0.0, 0.0, 0, 0.0));
+    CHECK(prepare(&g));
+    CHECK(prepare(&l));
     for (i = 13; i < argc; i++) {
         const char *a = argv[i];
         fmu *f = a[0] == 'g' ? &g : &l;
-        unsigned vr;
-        char *eq = strchr(a, '=');
-        if (a[0] == 'o' && n_out < 64) {
-            out_which[n_out] = a[1];
-            out_vr[n_out++] = (fmi2ValueReference)strtoul(a + 3, NULL, 10);
+        vref vr;
+        char *eq = strchr(a, '='), *rest;
+        if ((a[0] == 'o' || (ARRAYS && a[0] == 'a')) && n_out < 64 && strlen(a) > 3) {
+            out_which[n_out] = a[0] == 'a' ? 'g' : a[1];
+            out_vr[n_out] = (vref)strtoul(a + 3, &rest, 10);
+            out_n[n_out] = a[0] == 'a' && *rest == ':' ? (size_t)strtoul(rest + 1, NULL, 10) : 1;
+            if (out_n[n_out] > most) most = out_n[n_out];
+            n_out++;
             continue;
         }
         if (!eq || strlen(a) < 4 || a[2] != ':') {
             fprintf(stderr, "bad argument %s\n", a);
             return 2;
         }
-        vr = (unsigned)strtoul(a + 3, NULL, 10);
+        vr = (vref)strtoul(a + 3, NULL, 10);
         if (a[1] == 'R') {
-            double v = atof(eq + 1);
-            CHECK(f->set_real(f->c, &vr, 1, &v));
+            CHECK(set_real(f, vr, atof(eq + 1)));
         } else if (a[1] == 'I') {
-            int v = atoi(eq + 1);
-            CHECK(f->set_integer(f->c, &vr, 1, &v));
+            CHECK(set_int(f, vr, atoi(eq + 1)));
         } else {
-            const char *v = eq + 1;
-            CHECK(f->set_string(f->c, &vr, 1, &v));
+            CHECK(set_text(f, vr, eq + 1));
         }
     }
-    CHECK(g.enter(g.c));
-    CHECK(g.exit_(g.c));
-    CHECK(l.enter(l.c));
-    CHECK(l.exit_(l.c));
+    values = malloc(sizeof *values * most);
+    if (!values) return 3;
+    CHECK(initialize(&g));
+    CHECK(initialize(&l));
     for (k = 0; k <= n_steps; k++) {
         double v, next;
+        size_t j;
         printf("%.17g", t);
         for (i = 0; i < n_out; i++) {
-            fmu *f = out_which[i] == 'g' ? &g : &l;
-            CHECK(f->get_real(f->c, &out_vr[i], 1, &v));
-            printf(",%.17g", v);
+            CHECK(get_reals(out_which[i] == 'g' ? &g : &l, out_vr[i], values, out_n[i]));
+            for (j = 0; j < out_n[i]; j++) printf(",%.17g", values[j]);
         }
         printf("\n");
         if (k == n_steps) break;
         next = (k + 1) * dt;
-        CHECK(g.get_real(g.c, &vr_g_stress, 1, &v));
-        CHECK(l.set_real(l.c, &vr_l_stress_in, 1, &v));
-        CHECK(l.do_step(l.c, t, next - t, 1));
-        CHECK(l.get_real(l.c, &vr_l_rate, 1, &v));
-        CHECK(g.set_real(g.c, &vr_g_rate_in, 1, &v));
-        CHECK(g.do_step(g.c, t, next - t, 1));
+        CHECK(get_reals(&g, vr_g_stress, &v, 1));
+        CHECK(set_real(&l, vr_l_stress_in, v));
+        CHECK(step(&l, t, next - t));
+        CHECK(get_reals(&l, vr_l_rate, &v, 1));
+        CHECK(set_real(&g, vr_g_rate_in, v));
+        CHECK(step(&g, t, next - t));
         t = next;
     }
-    if (maps) { /* the libraries this process has loaded, while both FMUs are */
-        FILE *in = fopen("/proc/self/maps", "r"), *out = fopen(maps, "w");
-        int ch;
-        if (in && out)
-            while ((ch = fgetc(in)) != EOF) fputc(ch, out);
-        if (in) fclose(in);
-        if (out) fclose(out);
-    }
+    if (maps) dump_maps(maps); /* while both FMUs are loaded */
+    free(values);
     CHECK(g.terminate(g.c));
     CHECK(l.terminate(l.c));
     g.free_(g.c);

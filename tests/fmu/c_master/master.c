@@ -8,11 +8,10 @@
  * Exit status: 0 on success, 2 on a usage error, 3 when the FMU refuses a call.
  * It ends with _exit() after freeing the instance (see the comment there).
  */
-#include <dlfcn.h>
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <unistd.h>
+
+#include "common.h"
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
@@ -53,24 +52,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     fprintf(stderr, "\n");
     va_end(ap);
 }
-
-static void *sym(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(3);
-    }
-    return f;
-}
-
-#define CHECK(call)                                                  \
-    do {                                                             \
-        fmi2Status s_ = (call);                                      \
-        if (s_ != fmi2OK) {                                          \
-            fprintf(stderr, "%s returned status %d\n", #call, s_);   \
-            return 3;                                                \
-        }                                                            \
-    } while (0)
 
 int main(int argc, char **argv) {
     if (argc < 13) {
