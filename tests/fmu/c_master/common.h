@@ -1,5 +1,6 @@
-/* What the test masters share: looking up an FMU's functions, refusing on the
- * first status that is not OK, and copying the process's memory map. */
+/* What the test masters share: loading an FMU's library and looking up its
+ * functions, refusing on the first status that is not OK, and copying the
+ * process's memory map. */
 #ifndef STZ_TEST_MASTER_COMMON_H
 #define STZ_TEST_MASTER_COMMON_H
 
@@ -15,6 +16,16 @@ static inline void *sym(void *lib, const char *name) {
         exit(3);
     }
     return f;
+}
+
+/* dlopen `path`; exit status 3 if it cannot be loaded. */
+static inline void *open_library(const char *path) {
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        exit(3);
+    }
+    return lib;
 }
 
 /* Return 3 from the calling function unless `call` returns OK (0 in FMI 2.0 and 3.0). */

@@ -53,22 +53,19 @@ static void logger(void *env, int status, const char *category, const char *mess
     fprintf(stderr, "%s status %d: %s\n", category ? category : "", status, message ? message : "");
 }
 
+#define FN(member, name) (*(void **)&f->member = sym(f->lib, "fmi3" name))
 static void load(fmu *f, const char *path) {
-    f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!f->lib) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
-        exit(3);
-    }
-    *(void **)&f->instantiate = sym(f->lib, "fmi3InstantiateCoSimulation");
-    *(void **)&f->enter = sym(f->lib, "fmi3EnterInitializationMode");
-    *(void **)&f->exit_ = sym(f->lib, "fmi3ExitInitializationMode");
-    *(void **)&f->terminate = sym(f->lib, "fmi3Terminate");
-    *(void **)&f->free_ = sym(f->lib, "fmi3FreeInstance");
-    *(void **)&f->set_float64 = sym(f->lib, "fmi3SetFloat64");
-    *(void **)&f->get_float64 = sym(f->lib, "fmi3GetFloat64");
-    *(void **)&f->set_int32 = sym(f->lib, "fmi3SetInt32");
-    *(void **)&f->set_string = sym(f->lib, "fmi3SetString");
-    *(void **)&f->do_step = sym(f->lib, "fmi3DoStep");
+    f->lib = open_library(path);
+    FN(instantiate, "InstantiateCoSimulation");
+    FN(enter, "EnterInitializationMode");
+    FN(exit_, "ExitInitializationMode");
+    FN(terminate, "Terminate");
+    FN(free_, "FreeInstance");
+    FN(set_float64, "SetFloat64");
+    FN(get_float64, "GetFloat64");
+    FN(set_int32, "SetInt32");
+    FN(set_string, "SetString");
+    FN(do_step, "DoStep");
 }
 
 static void *instantiate(fmu *f, const char *name, const char *token, const char *resources) {
@@ -130,23 +127,20 @@ static void logger(void *env, const char *name, int status, const char *category
 
 static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
 
+#define FN(member, name) (*(void **)&f->member = sym(f->lib, "fmi2" name))
 static void load(fmu *f, const char *path) {
-    f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!f->lib) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
-        exit(3);
-    }
-    *(void **)&f->instantiate = sym(f->lib, "fmi2Instantiate");
-    *(void **)&f->setup = sym(f->lib, "fmi2SetupExperiment");
-    *(void **)&f->enter = sym(f->lib, "fmi2EnterInitializationMode");
-    *(void **)&f->exit_ = sym(f->lib, "fmi2ExitInitializationMode");
-    *(void **)&f->terminate = sym(f->lib, "fmi2Terminate");
-    *(void **)&f->free_ = sym(f->lib, "fmi2FreeInstance");
-    *(void **)&f->set_real = sym(f->lib, "fmi2SetReal");
-    *(void **)&f->get_real = sym(f->lib, "fmi2GetReal");
-    *(void **)&f->set_integer = sym(f->lib, "fmi2SetInteger");
-    *(void **)&f->set_string = sym(f->lib, "fmi2SetString");
-    *(void **)&f->do_step = sym(f->lib, "fmi2DoStep");
+    f->lib = open_library(path);
+    FN(instantiate, "Instantiate");
+    FN(setup, "SetupExperiment");
+    FN(enter, "EnterInitializationMode");
+    FN(exit_, "ExitInitializationMode");
+    FN(terminate, "Terminate");
+    FN(free_, "FreeInstance");
+    FN(set_real, "SetReal");
+    FN(get_real, "GetReal");
+    FN(set_integer, "SetInteger");
+    FN(set_string, "SetString");
+    FN(do_step, "DoStep");
 }
 
 static void *instantiate(fmu *f, const char *name, const char *token, const char *resources) {

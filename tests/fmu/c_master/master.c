@@ -59,11 +59,7 @@ int main(int argc, char **argv) {
                         "RATE_VR RATE RHO_VR RHO OUT_VR...\n", argv[0]);
         return 2;
     }
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
-        return 3;
-    }
+    void *lib = open_library(argv[1]);
     double dt = atof(argv[4]);
     int n_steps = atoi(argv[5]);
     fmi2ValueReference vr_cells = (fmi2ValueReference)strtoul(argv[6], NULL, 10);
