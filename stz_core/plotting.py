@@ -1,20 +1,44 @@
 """Figures of runs and steady states.
 
-Uses matplotlib's object API (no pyplot state), so figures can be drawn from
-worker threads, with one style (:data:`STYLE`, :data:`CASE_STYLE`, shared by
-the CLI, the report and the tutorial) and files whose bytes depend only on
-what is drawn: fixed SVG ids (``svg.hashsalt``), text kept as text in SVGs,
-no dates or versions in the metadata.
+Uses matplotlib's object API (no pyplot state), with one style (:data:`STYLE`,
+:data:`CASE_STYLE`, shared by the CLI, the report and the tutorial) and files
+whose bytes depend only on what is drawn: fixed SVG ids (``svg.hashsalt``),
+text kept as text in SVGs, no dates or versions in the metadata.
+
+matplotlib is not thread-safe (its rcParams are global, and its mathtext
+parser, which lays out the tick labels of log axes, fails when two threads
+use it at once), so the functions that draw hold :data:`FIGURE_LOCK`: worker
+threads (the service's) draw one figure at a time.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import functools
+import threading
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+F = TypeVar("F", bound=Callable[..., object])
+
+#: Held while a figure is drawn or saved (re-entrant: the figure functions save).
+FIGURE_LOCK = threading.RLock()
+
+
+def serialized(function: F) -> F:
+    """``function`` run while holding :data:`FIGURE_LOCK`."""
+
+    @functools.wraps(function)
+    def locked(*args, **kwargs):
+        with FIGURE_LOCK:
+            return function(*args, **kwargs)
+
+    return locked  # type: ignore[return-value]
+
 
 #: matplotlib settings of every figure of the project (also applied when saving).
 STYLE = {
@@ -65,6 +89,7 @@ def new_figure(width: float = 5.0, height: float = 3.4) -> Figure:
     return fig
 
 
+@serialized
 def fix_layout(fig: Figure) -> None:
     """Lay the figure out once, now, and keep that layout for every later save.
 
@@ -84,6 +109,7 @@ def fix_layout(fig: Figure) -> None:
         fig.set_layout_engine(None)
 
 
+@serialized
 def save(fig: Figure, path: Path) -> None:
     """Save with metadata that does not change from run to run and, for SVG,
     ids from the fixed salt (not from the process's random state); the layout
@@ -192,6 +218,7 @@ def _titles(fig: Figure, title: str, subtitle: str) -> None:
              transform=fig.transFigure)
 
 
+@serialized
 def run_figures(
     out_dir: Path,
     result,
@@ -242,6 +269,7 @@ def run_figures(
     return paths
 
 
+@serialized
 def steady_figure(
     path: Path | Sequence[Path],
     rows: Sequence[dict[str, object]],

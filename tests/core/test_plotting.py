@@ -160,3 +160,36 @@ def test_a_figure_is_laid_out_once_and_every_format_shows_matplotlibs_layout(tmp
     assert fig.get_layout_engine() is None
     assert np.allclose([ax.get_position().bounds for ax in fig.axes], expected, rtol=0, atol=1e-12)
     assert (tmp_path / "f.png").stat().st_size > 0 and "<svg" in (tmp_path / "f.svg").read_text()
+
+
+def _draw_from_threads(tmp_path: Path, n_threads: int = 6, each: int = 3) -> list[BaseException]:
+    """Steady-state figures (log axes: mathtext tick labels) drawn from several threads at once."""
+    import threading
+
+    rows = [{"case": case, "strain_rate": float(g), "chi": 0.2 + 0.01 * i, "mu": 0.1 + 0.01 * i}
+            for i, case in enumerate(CASES) for g in np.geomspace(1e-2, 1e5, 15)]
+    errors: list[BaseException] = []
+    start = threading.Barrier(n_threads)
+
+    def draw(k: int) -> None:
+        try:
+            start.wait()
+            for i in range(each):
+                files = [tmp_path / f"s{k}-{i}.png", tmp_path / f"s{k}-{i}.svg"]
+                plotting.steady_figure(files, rows, f"t{k}")
+        except BaseException as exc:  # collected for the assertion
+            errors.append(exc)
+
+    threads = [threading.Thread(target=draw, args=(k,)) for k in range(n_threads)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    return errors
+
+
+def test_figures_drawn_from_several_threads_at_once_all_succeed(tmp_path) -> None:
+    """matplotlib's mathtext parser fails when two threads lay out tick labels at
+    once (the service draws from worker threads): the figure functions take turns."""
+    assert _draw_from_threads(tmp_path) == []
+    assert len(list(tmp_path.glob("s*-*.png"))) == 18 and len(list(tmp_path.glob("s*-*.svg"))) == 18

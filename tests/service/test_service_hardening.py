@@ -9,6 +9,7 @@ import os
 import re
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from service_fixtures import TINY, client, raw_request, server, wait_for
@@ -153,7 +154,8 @@ def fake_steady(monkeypatch):
         return [SteadyState(case, float(r), 0.2, 0.1) for case in cases for r in rates]
 
     def figure(path, rows, title=""):
-        path.write_bytes(b"\x89PNG fake " + title.encode())
+        for p in [path] if isinstance(path, Path) else path:  # one file or one per format
+            p.write_bytes(b"\x89PNG fake " + title.encode())
 
     monkeypatch.setattr("stz_service.services.steady.steady_curves", curves)
     monkeypatch.setattr("stz_core.plotting.steady_figure", figure)

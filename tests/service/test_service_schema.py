@@ -9,6 +9,7 @@ pytest internals)."""
 from __future__ import annotations
 
 import tempfile
+from pathlib import Path
 
 import pytest
 import schemathesis
@@ -41,7 +42,8 @@ def _fake_curves(params, rates, cases):
 
 
 def _fake_figure(path, rows, title=""):
-    path.write_bytes(b"\x89PNG fake")
+    for p in [path] if isinstance(path, Path) else path:  # one file or one per format
+        p.write_bytes(b"\x89PNG fake")
 
 
 @pytest.fixture(scope="module")
