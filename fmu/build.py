@@ -339,9 +339,14 @@ def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildRe
                              SpringBlockLoader3, "SpringBlockLoader3.fmu", out,
                              documentation3.LOADER3_SUMMARY, loader3_variable_info(), fmi3=True)
     gouge, loader = results
-    stop = StzGouge.default_experiment.stop_time
-    ssp = write_ssp(out, [gouge, loader], float(stop), {k: dict(v) for k, v in BASE_UNITS.items()})
-    return BuildResult(gouge, loader, ssp, digest, gouge3, loader3)
+    return BuildResult(gouge, loader, system_of(out, gouge, loader), digest, gouge3, loader3)
+
+
+def system_of(out_dir: Path, gouge: Path, loader: Path) -> Path:
+    """The SSP system of a gouge and a loader FMU (pythonfmu or native) in ``out_dir``."""
+    experiment = StzGouge.default_experiment
+    return write_ssp(out_dir, [gouge, loader], float(experiment.stop_time),
+                     {k: dict(v) for k, v in BASE_UNITS.items()}, float(experiment.step_size))
 
 
 def build_native_fmus(out_dir: Path | str = "dist") -> Any:

@@ -63,7 +63,7 @@ def cmd_build(args: argparse.Namespace) -> int:
             native = build_native_fmus(args.out)
         except (CompilerMissingError, CompileError) as exc:
             raise CLIError(str(exc).splitlines()[0]) from None
-        for path in (native.gouge, native.loader, native.gouge3, native.loader3):
+        for path in (native.gouge, native.loader, native.ssp, native.gouge3, native.loader3):
             print(path)
         return 0
     from .build import build

@@ -1,6 +1,7 @@
 """Pack the native FMUs: ``StzGouge.fmu`` and ``SpringBlockLoader.fmu`` (FMI 2.0),
 ``StzGouge3.fmu`` and ``SpringBlockLoader3.fmu`` (FMI 3.0), compiled with the system C
-compiler for this platform, each carrying its C sources.
+compiler for this platform, each carrying its C sources, and the SSP system of the
+FMI 2.0 pair.
 
 The model description is written by the same code as the pythonfmu FMUs'
 (the slave classes' ``to_xml`` and :func:`stz_fmu.shared.model_description.annotate` /
@@ -22,7 +23,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..build import gouge3_variable_info, gouge_variable_info, loader3_variable_info, loader_variable_info
+from ..build import (
+    gouge3_variable_info,
+    gouge_variable_info,
+    loader3_variable_info,
+    loader_variable_info,
+    system_of,
+)
 from ..pythonfmu.gouge_slave import OUTPUTS as GOUGE_OUTPUTS
 from ..pythonfmu.gouge_slave import StzGouge
 from ..pythonfmu.gouge_slave3 import ARRAY_OUTPUTS, StzGouge3
@@ -84,6 +91,8 @@ class NativeBuild:
     loader: Path
     gouge3: Path | None = None
     loader3: Path | None = None
+    #: the SSP system of the native gouge and loader
+    ssp: Path | None = None
 
 
 def fmi_headers_dir() -> Path:
@@ -245,4 +254,4 @@ def build_native(out_dir: Path | str = "dist", fmi3: bool = True) -> NativeBuild
         loader = pack_one(LOADER, out, stage)
         gouge3 = pack_one(GOUGE3, out, stage) if fmi3 else None
         loader3 = pack_one(LOADER3, out, stage) if fmi3 else None
-    return NativeBuild(gouge, loader, gouge3, loader3)
+    return NativeBuild(gouge, loader, gouge3, loader3, system_of(out, gouge, loader))

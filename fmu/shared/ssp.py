@@ -5,6 +5,13 @@
 gouge's ``shear_stress`` resists the block.  The file is readable by
 ``fmpy.ssp.simulate_ssp`` (which validates it against the SSP 1.0 schema).
 
+``System`` carries one vendor annotation, OMSimulator's fixed-step master with the
+FMUs' default communication step (:data:`OMS_ANNOTATION`): OMSimulator 3.0 takes a
+system's kind only from it and refuses a system without one; other readers skip
+annotations of types they do not know (SSP 1.0, section 3.3).  ``stz fmu build``
+writes the system with the pythonfmu FMUs, ``stz fmu build --native`` with the
+native ones.
+
 It also carries ``resources/StickSlip.ssv``, a parameter set under which the
 gouge sticks and slips on the loader: the calibrated preset's machine spring as
 the loader's spring and a light, critically damped block (the core's
@@ -33,7 +40,10 @@ _NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "oms": "https://www.openmodelica.org/OMSimulator",
 }
+#: The annotation type of OMSimulator's system information.
+OMS_ANNOTATION = "org.openmodelica"
 
 #: (component, FMU file, connectors as (name, kind, unit)).
 COMPONENTS: tuple[tuple[str, str, tuple[tuple[str, str, str], ...]], ...] = (
@@ -60,11 +70,12 @@ CONNECTIONS: tuple[tuple[str, str, str, str], ...] = (
 )
 
 
-def system_structure(stop_time: float, units: dict[str, dict[str, int]]) -> bytes:
-    """The SystemStructure.ssd document."""
-    ET.register_namespace("ssd", _NS["ssd"])
-    ET.register_namespace("ssc", _NS["ssc"])
-    d, c = f"{{{_NS['ssd']}}}", f"{{{_NS['ssc']}}}"
+def system_structure(stop_time: float, units: dict[str, dict[str, int]], step_size: float) -> bytes:
+    """The SystemStructure.ssd document (``step_size``: the communication step
+    OMSimulator's annotation names, s)."""
+    for prefix in ("ssd", "ssc", "oms"):
+        ET.register_namespace(prefix, _NS[prefix])
+    d, c, o = f"{{{_NS['ssd']}}}", f"{{{_NS['ssc']}}}", f"{{{_NS['oms']}}}"
     root = ET.Element(f"{d}SystemStructureDescription", {"version": "1.0", "name": "StzGougeSpringBlock"})
     system = ET.SubElement(root, f"{d}System", {
         "name": "System",
@@ -86,6 +97,10 @@ def system_structure(stop_time: float, units: dict[str, dict[str, int]]) -> byte
         ET.SubElement(connections, f"{d}Connection", {
             "startElement": se, "startConnector": sc, "endElement": ee, "endConnector": ec,
         })
+    annotation = ET.SubElement(ET.SubElement(system, f"{d}Annotations"), f"{c}Annotation",
+                               {"type": OMS_ANNOTATION})
+    info = ET.SubElement(ET.SubElement(annotation, f"{o}Annotations"), f"{o}SimulationInformation")
+    ET.SubElement(info, f"{o}FixedStepMaster", {"description": "oms-ma", "stepSize": f"{step_size:.17g}"})
     unit_el = ET.SubElement(root, f"{d}Units")
     for unit in sorted(used):
         u = ET.SubElement(unit_el, f"{c}Unit", {"name": unit})
@@ -138,12 +153,12 @@ def parameter_values(name: str, values: dict[str, float | int | str]) -> bytes:
 
 
 def write_ssp(out_dir: Path, fmus: Sequence[Path], stop_time: float,
-              units: dict[str, dict[str, int]]) -> Path:
+              units: dict[str, dict[str, int]], step_size: float) -> Path:
     """Write ``out_dir/StzGougeSpringBlock.ssp`` with the FMUs ``fmus`` inside."""
     path = Path(out_dir) / SSP_NAME
     by_name = {Path(f).name: Path(f) for f in fmus}
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("SystemStructure.ssd", system_structure(stop_time, units))
+        zf.writestr("SystemStructure.ssd", system_structure(stop_time, units, step_size))
         for _name, source, _ in COMPONENTS:
             zf.write(by_name[source], f"resources/{source}")
         zf.writestr(STICK_SLIP_SSV, parameter_values("StickSlip", stick_slip_parameters()))

@@ -83,6 +83,32 @@ def test_stiff_spring_cosimulation_reproduces_the_direct_constant_rate_run(fmus)
     assert err_soft / err_stiff == pytest.approx(100.0, rel=0.1)  # the error goes as 1/k
 
 
+def test_the_ssp_carries_omsimulators_annotation_and_the_native_one_answers_alike(fmus, tmp_path_factory):
+    """The system names OMSimulator's fixed-step master with the FMUs' step (without
+    it OMSimulator 3.0 refuses the system); fmpy, which validates the SSD against
+    the SSP 1.0 schema, runs both systems, the native one within 1e-9."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from native_fixtures import native_fmus
+    from stz_fmu.pythonfmu.gouge_slave import StzGouge
+
+    native = native_fmus(tmp_path_factory)
+    for ssp in (fmus.ssp, native.ssp):
+        with zipfile.ZipFile(ssp) as z:
+            root = ET.fromstring(z.read("SystemStructure.ssd"))
+        ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+              "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+              "oms": "https://www.openmodelica.org/OMSimulator"}
+        master = root.findall("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']"
+                              "/oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", ns)
+        assert len(master) == 1
+        assert float(master[0].get("stepSize")) == StzGouge.default_experiment.step_size
+    runs = [simulate_ssp(str(ssp), stop_time=30 * DT, step_size=DT) for ssp in (fmus.ssp, native.ssp)]
+    for name in ("gouge.shear_stress", "gouge.strain", "loader.position", "loader.velocity"):
+        assert_close(runs[1][name], runs[0][name], 1e-9, name)
+
+
 def test_ssp_system_runs_with_fmpy(fmus):
     steps = 30
     res = simulate_ssp(str(fmus.ssp), stop_time=steps * DT, step_size=DT)

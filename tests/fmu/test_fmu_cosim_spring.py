@@ -50,11 +50,14 @@ def test_light_block_cosimulation_has_the_stick_slip_of_the_core_spring(fmus):
 
 
 @pytest.mark.slow
-def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus):
+@pytest.mark.parametrize("build", ["pythonfmu", "native"])
+def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus, tmp_path_factory, build):
     """fmpy's own SSP master (a Jacobi scheme) on the shipped SSP with its stick-slip parameter
-    set against the core's calibrated preset, whose machine spring the set's loader carries."""
+    set against the core's calibrated preset, whose machine spring the set's loader carries
+    (the SSP of ``stz fmu build`` and that of ``stz fmu build --native``)."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
+    from native_fixtures import native_fmus
     from stz_fmu.shared.ssp import (
         STICK_SLIP_GOUGE,
         STICK_SLIP_RATE,
@@ -63,9 +66,10 @@ def test_the_ssp_stick_slip_set_sticks_and_slips_in_fmpys_ssp_master(fmus):
         stick_slip_choices,
     )
 
+    ssp = fmus.ssp if build == "pythonfmu" else native_fmus(tmp_path_factory).ssp
     stop = 0.009  # load-point strain 0.9
-    res = simulate_ssp(str(fmus.ssp), stop_time=stop, step_size=STICK_SLIP_STEP,
-                       parameter_set=read_ssv(str(fmus.ssp), resource=STICK_SLIP_SSV))
+    res = simulate_ssp(str(ssp), stop_time=stop, step_size=STICK_SLIP_STEP,
+                       parameter_set=read_ssv(str(ssp), resource=STICK_SLIP_SSV))
     stress = res["gouge.shear_stress"]
     got = run_diagnostics(res["time"] * STICK_SLIP_RATE, stress, stress, stress)
     core = run(resolve(preset="calibrated", overrides={

@@ -14,8 +14,12 @@ def test_stz_fmu_build_native_writes_valid_native_fmus(tmp_path, capsys):
     assert main(["fmu", "build", "--native", "--out", str(tmp_path / "out")]) == 0
     printed = capsys.readouterr().out.split()
     names = {p.rsplit("/", 1)[-1] for p in printed if p != "None"}
-    assert {"StzGouge.fmu", "SpringBlockLoader.fmu"} <= names
-    for name in names:
+    assert names == {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGouge3.fmu", "SpringBlockLoader3.fmu",
+                     "StzGougeSpringBlock.ssp"}
+    with zipfile.ZipFile(tmp_path / "out" / "StzGougeSpringBlock.ssp") as z:  # the native pair inside
+        for name in ("StzGouge.fmu", "SpringBlockLoader.fmu"):
+            assert z.read(f"resources/{name}") == (tmp_path / "out" / name).read_bytes()
+    for name in names - {"StzGougeSpringBlock.ssp"}:
         path = tmp_path / "out" / name
         assert validate_fmu(str(path)) == []
         with zipfile.ZipFile(path) as z:
