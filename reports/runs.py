@@ -9,7 +9,6 @@ states.  Runs go through :func:`stz_core.sweep.compute_point` on a process pool
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import TypeVar
 
@@ -20,7 +19,7 @@ from stz_core.run import RunResult
 from stz_core.scenarios import SCENARIOS
 from stz_core.spec import RunSpec
 from stz_core.steady import CASES, SteadyState, default_rates, steady_curves, steady_params
-from stz_core.sweep import compute_point
+from stz_core.sweep import compute_point, process_pool
 
 from .criteria import PERTURBATIONS, TIGHT_RTOL
 
@@ -129,7 +128,8 @@ def parallel_map(
     ``meanwhile`` is called in this process once the items are handed out, so
     that its work overlaps theirs; ``initializer(*initargs)`` runs in each
     worker first (and here, when ``workers <= 1`` runs everything in this
-    process)."""
+    process).  The workers ignore Ctrl-C, and an error or a signal here ends
+    them at once (:func:`stz_core.sweep.process_pool`)."""
     out: list[R] = []
     if workers <= 1 or len(items) <= 1:
         if initializer is not None:
@@ -141,8 +141,7 @@ def parallel_map(
             if on_done:
                 on_done(k, len(items))
         return out
-    with ProcessPoolExecutor(max_workers=min(workers, len(items)), initializer=initializer,
-                             initargs=initargs) as pool:
+    with process_pool(min(workers, len(items)), initializer, initargs) as pool:
         futures = [pool.submit(function, item) for item in items]
         if meanwhile is not None:
             meanwhile()

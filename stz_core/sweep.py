@@ -8,7 +8,7 @@ import contextlib
 import itertools
 import os
 import signal
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -129,25 +129,46 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _start_worker(initializer: Callable[..., None] | None, initargs: tuple) -> None:
+    """A pool worker ignores Ctrl-C and dies on SIGTERM: a forked worker inherits
+    the CLI's SIGTERM handler, which would turn the pool's terminate into an
+    error of the running task and leave the worker alive, taking the next one."""
+    _ignore_interrupts()
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if initializer is not None:
+        initializer(*initargs)
+
+
+@contextlib.contextmanager
+def process_pool(workers: int, initializer: Callable[..., None] | None = None,
+                 initargs: tuple = ()) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``workers`` processes that ignore Ctrl-C (``initializer(*initargs)``
+    runs in each first).  An error or a signal in the block starts no more work
+    and ends the running workers at once, rather than waiting for them at exit."""
+    pool = ProcessPoolExecutor(max_workers=max(1, workers), initializer=_start_worker,
+                               initargs=(initializer, initargs))
+    try:
+        yield pool
+    except BaseException:
+        running = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in running:
+            with contextlib.suppress(OSError):
+                process.terminate()
+        for process in running:  # gone before the caller cleans up what they were writing
+            process.join(timeout=1.0)
+        raise
+    pool.shutdown(wait=True)
+
+
 def _run_local(args: list, workers: int | None, store: Store, on_done: Done) -> None:
     n = workers or os.cpu_count() or 1
-    pool = ProcessPoolExecutor(max_workers=max(1, min(n, len(args))), initializer=_ignore_interrupts)
-    try:
+    with process_pool(min(n, len(args))) as pool:
         futures = {pool.submit(compute_point, *a): i for i, a in enumerate(args)}
         for k, fut in enumerate(as_completed(futures), 1):
             store(futures[fut], fut.result())
             if on_done:
                 on_done(k, len(args))
-    except BaseException:
-        # an error or a signal: start no more points, and end the running ones now rather
-        # than wait for them at exit
-        workers_running = list(getattr(pool, "_processes", {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in workers_running:
-            with contextlib.suppress(OSError):
-                process.terminate()
-        raise
-    pool.shutdown(wait=True)
 
 
 def _run_dask(address: str, args: list, store: Store, on_done: Done) -> None:

@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -60,4 +61,38 @@ def test_ctrl_c_during_a_sweep_prints_one_line_and_no_worker_traceback(tmp_path)
     lines = [ln for ln in rest.splitlines() if "points done" not in ln]
     assert lines == ["stz: interrupted"], rest
     assert proc.returncode == 130
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_to_a_sweep_ends_its_workers_too(tmp_path):
+    """`kill PID` of a sweep: its pool's workers (forked with the CLI's SIGTERM
+    handler) are ended, not left computing or waiting after the command exits."""
+    out = tmp_path / "OUT"
+    grid = ["--grid", "B=0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "stz_core.cli", "sweep", "r100-frictional-unvibrated", *grid,
+         "--workers", "2", "--set", "n_cells=30", "--set", "strain_end=0.5", "--out", str(out)],
+        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=tmp_path, env=ENV,
+        start_new_session=True,
+    )
+    try:
+        line = proc.stderr.readline()
+        assert "points done" in line, line
+        proc.send_signal(signal.SIGTERM)
+        rest = proc.communicate(timeout=60)[1]
+        gone = False
+        for _ in range(40):
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                gone = True
+                break
+            time.sleep(0.05)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == 143
+    assert [ln for ln in rest.splitlines() if "points done" not in ln] == ["stz: terminated"], rest
+    assert gone, "a worker outlived the sweep"
     assert list(tmp_path.iterdir()) == []
