@@ -440,7 +440,7 @@ def _set_worker_evidence(evidence: dict[str, Evidence]) -> None:
 
 def _draw(job: tuple[str, str, Path]) -> FigureInfo:
     label, name, folder = job
-    return globals()[name](_WORKER_EVIDENCE[label], folder)
+    return {f.__name__: f for f in ALL}[name](_WORKER_EVIDENCE[label], folder)
 
 
 def write_presets(evidence: dict[str, Evidence], folder: Path, workers: int = 1,

@@ -18,7 +18,7 @@ import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +39,7 @@ from ..pythonfmu.loader_slave import SpringBlockLoader
 from ..pythonfmu.loader_slave3 import SpringBlockLoader3
 from ..shared import documentation, documentation3
 from ..shared.fmi3_description import annotate3
-from ..shared.model_description import annotate
+from ..shared.model_description import VariableInfo, annotate
 from .codegen import c_string, registry_sources
 from .compile import CFLAGS, SRC, CompileError, find_compiler
 
@@ -59,6 +59,8 @@ class NativeFmu:
     model_source: str  # the model's callbacks under src/
     units: tuple[str, ...]  # translation units besides the model and its configuration
     outputs: tuple[str, ...]
+    summary: str  # the documentation page's summary (HTML), the pythonfmu FMU's
+    variable_info: Callable[[], dict[str, VariableInfo]]  # units and ranges, the pythonfmu FMU's
     arrays: tuple[str, ...] = ()
 
     @property
@@ -68,13 +70,15 @@ class NativeFmu:
 
 
 GOUGE = NativeFmu(StzGouge, "StzGouge.fmu", 2, "gouge/model.c", (*LAYER, *COMMON, "fmi2.c"),
-                  tuple(n for n, _, _ in GOUGE_OUTPUTS))
+                  tuple(n for n, _, _ in GOUGE_OUTPUTS), documentation.GOUGE_SUMMARY, gouge_variable_info)
 GOUGE3 = NativeFmu(StzGouge3, "StzGouge3.fmu", 3, "gouge/model.c", (*LAYER, *COMMON, "fmi3.c"),
-                   tuple(n for n, _, _ in GOUGE_OUTPUTS), tuple(n for n, _, _ in ARRAY_OUTPUTS))
+                   tuple(n for n, _, _ in GOUGE_OUTPUTS), documentation3.GOUGE3_SUMMARY, gouge3_variable_info,
+                   tuple(n for n, _, _ in ARRAY_OUTPUTS))
 LOADER = NativeFmu(SpringBlockLoader, "SpringBlockLoader.fmu", 2, "loader/model.c", (*COMMON, "fmi2.c"),
-                   tuple(n for n, _, _ in LOADER_OUTPUTS))
+                   tuple(n for n, _, _ in LOADER_OUTPUTS), documentation.LOADER_SUMMARY, loader_variable_info)
 LOADER3 = NativeFmu(SpringBlockLoader3, "SpringBlockLoader3.fmu", 3, "loader/model.c", (*COMMON, "fmi3.c"),
-                    tuple(n for n, _, _ in LOADER_OUTPUTS))
+                    tuple(n for n, _, _ in LOADER_OUTPUTS), documentation3.LOADER3_SUMMARY,
+                    loader3_variable_info)
 
 _HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
             3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
@@ -160,14 +164,12 @@ def _model_description(instance: Any, spec: NativeFmu, sources: Sequence[str]) -
                    "canBeInstantiatedOnlyOncePerProcess": False, "canGetAndSetFMUstate": True,
                    "canSerializeFMUstate": True}
         root = instance.to_xml(options)
-        info = gouge_variable_info() if spec.slave is StzGouge else loader_variable_info()
-        xml = annotate(ET.tostring(root), info, sources=sources)
+        xml = annotate(ET.tostring(root), spec.variable_info(), sources=sources)
     else:
         options = {"canGetAndSetFMUState": True, "canSerializeFMUState": True,
                    "canHandleVariableCommunicationStepSize": True, "needsExecutionTool": False}
         root = instance.to_xml(options)
-        info3 = loader3_variable_info() if spec.loader else gouge3_variable_info()
-        xml = annotate3(ET.tostring(root), info3)
+        xml = annotate3(ET.tostring(root), spec.variable_info())
     root = ET.fromstring(xml)
     root.set("generationTool", "stz-gouge native FMU build (fmu/native)")
     for cs in root.iter("CoSimulation"):
@@ -223,14 +225,9 @@ def pack_one(spec: NativeFmu, out_dir: Path, stage: Path) -> Path:
         raise CompileError(f"{Path(cc).name} failed on {identifier}'s sources:\n{proc.stderr.strip()}")
     if spec.fmi == 3:
         (src / "buildDescription.xml").write_bytes(_build_description(identifier, units))
-    summary = {StzGouge: documentation.GOUGE_SUMMARY, SpringBlockLoader: documentation.LOADER_SUMMARY,
-               StzGouge3: documentation3.GOUGE3_SUMMARY,
-               SpringBlockLoader3: documentation3.LOADER3_SUMMARY}[spec.slave]
-    info = {StzGouge: gouge_variable_info, SpringBlockLoader: loader_variable_info,
-            StzGouge3: gouge3_variable_info, SpringBlockLoader3: loader3_variable_info}[spec.slave]()
-    notes = ({"status_notes": documentation3.STATUS_NOTES3,
-              "host_requirements": documentation3.HOST_REQUIREMENTS3} if spec.fmi == 3 else {})
-    page = documentation.page(spec.fmu_name, summary, list(instance.vars.values()), info, **notes)
+    page = documentation.page(spec.fmu_name, spec.summary, list(instance.vars.values()), spec.variable_info(),
+                              status_notes=documentation.native_status_notes(spec.fmi),
+                              host_requirements=documentation.NATIVE_HOST_REQUIREMENTS)
     target = out_dir / spec.fmu_name
     tmp = target.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:

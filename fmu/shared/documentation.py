@@ -55,6 +55,39 @@ value needed to continue identically, and is checked completely before it is res
 </ul>
 """
 
+NATIVE_HOST_REQUIREMENTS = """
+<h2>Host requirements</h2>
+<p>This FMU is native: its model is C99, compiled with the build machine's C compiler against the C
+library and libm only, and its sources (<code>sources/</code>) are inside for a host that builds
+them.  It needs no interpreter, no numpy and no JIT in the host: any FMI host for this platform can
+load it, and <code>needsExecutionTool</code> is false.  It gives the answers of the pythonfmu FMU of
+the same name (the project's tests: the gouge within 1e-9 relative, the loader to the bit).</p>
+"""
+
+
+def native_status_notes(fmi: int) -> str:
+    """The status codes of the native FMUs (``fmi`` 2 or 3: its function and status names)."""
+    f = f"fmi{fmi}"
+    return f"""
+<h2>Status codes</h2>
+<ul>
+<li>A call that is not allowed in the current state of the FMI {fmi}.0 state machine, or that carries a
+mistake (an unknown value reference, a variable of another type, a write to an output or to a fixed
+parameter, a state pointer this instance did not hand out), returns <code>{f}Error</code>, logs a
+message naming the mistake, and changes nothing.</li>
+<li><code>{f}DoStep</code> returns <code>{f}Discard</code>, leaves the state unchanged and logs the reason
+when an input is bad (NaN, infinite or outside its range) or the implicit solver fails; a
+<code>currentCommunicationPoint</code> that is not the FMU's time or a step size that is not positive is
+a caller's mistake (<code>{f}Error</code>).</li>
+<li>Parameters outside their ranges are refused at <code>{f}ExitInitializationMode</code>, which
+returns <code>{f}Error</code> after logging the parameter and its range; the instance stays intact,
+every later call but the getters is refused, and reset and free are safe.</li>
+<li>FMU states can be got, set and serialized; a serialized state is checked completely before it is
+restored.</li>
+</ul>
+"""
+
+
 _STYLE = (
     "body{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}"
     "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:2px 6px;text-align:left}"

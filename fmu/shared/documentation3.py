@@ -6,7 +6,7 @@ from __future__ import annotations
 from .documentation import GOUGE_SUMMARY, LOADER_SUMMARY
 
 GOUGE3_SUMMARY = GOUGE_SUMMARY + """
-<p>This is the FMI 3.0 co-simulation unit (pythonfmu3).  Its scalar variables, units and parameters are
+<p>This is the FMI 3.0 co-simulation unit.  Its scalar variables, units and parameters are
 those of <code>StzGouge.fmu</code> (FMI 2.0); in addition the profiles across the layer are array outputs:
 <code>chi</code>, <code>plastic_strain_rate</code> and the cell centres <code>y</code>, each of length
 <code>n_cells</code>, a structural parameter.  A master must size these arrays by the value of
@@ -14,7 +14,7 @@ those of <code>StzGouge.fmu</code> (FMI 2.0); in addition the profiles across th
 """
 
 LOADER3_SUMMARY = LOADER_SUMMARY + """
-<p>This is the FMI 3.0 co-simulation unit (pythonfmu3), the partner of <code>StzGouge3.fmu</code>.  Its
+<p>This is the FMI 3.0 co-simulation unit, the partner of <code>StzGouge3.fmu</code>.  Its
 variables, units and parameters are those of <code>SpringBlockLoader.fmu</code> (FMI 2.0), and so are its
 outputs at every communication point.</p>
 """

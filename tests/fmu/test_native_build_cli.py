@@ -26,6 +26,11 @@ def test_stz_fmu_build_native_writes_valid_native_fmus(tmp_path, capsys):
             files = z.namelist()
         assert any(f.startswith("sources/") and f.endswith("model.c") for f in files)
         assert not any(f.endswith(".py") for f in files)  # no Python inside
+        with zipfile.ZipFile(path) as z:  # and its documentation says what it is
+            page = z.read("documentation/index.html").decode()
+        assert "native" in page and "libm" in page, name
+        assert "Python C API" not in page, name
+        assert "pythonfmu" not in page.replace("the pythonfmu FMU of", ""), name
 
 
 def test_stz_fmu_build_native_without_a_compiler_is_a_one_line_error(tmp_path, capsys, monkeypatch):
