@@ -204,7 +204,7 @@ def _square(x: int) -> int:
     return x * x
 
 
-def test_parallel_map_keeps_the_order_and_overlaps_the_meanwhile_work() -> None:
+def test_parallel_map_keeps_the_order_and_runs_the_meanwhile_work_once() -> None:
     from stz_reports.runs import parallel_map
 
     done: list[tuple[int, int]] = []
