@@ -92,6 +92,7 @@ def test_sigterm_to_a_sweep_ends_its_workers_too(tmp_path):
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
+        proc.stderr.close()
     assert proc.returncode == 143
     assert [ln for ln in rest.splitlines() if "points done" not in ln] == ["stz: terminated"], rest
     assert gone, "a worker outlived the sweep"

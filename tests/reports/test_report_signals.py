@@ -53,6 +53,7 @@ def test_a_signal_ends_the_report_and_its_workers_at_once(tmp_path: Path, phase,
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
+        proc.stderr.close()
     assert proc.returncode == status
     assert [ln for ln in rest.splitlines() if not ln.startswith("runs ")] == [line], rest
     assert took < EXIT_BOUND_S, took
