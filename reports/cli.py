@@ -38,7 +38,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise CLIError(f"--workers must be at least 1, got {workers}")
     res = quick_resolution() if args.quick else full_resolution()
     report = build_report(args.out, res, workers=workers, cosim=not args.no_cosim,
-                          log=lambda s: print(s, file=sys.stderr))
+                          log=lambda s: sys.stderr.write(s + "\n"))  # one write: an interrupt cannot split it
     for preset, n in report.passed.items():
         print(f"{preset}: {n} of {report.total} claims pass")
     print(f"co-simulation figure: {report.cosim}")

@@ -222,7 +222,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     def done(k: int, n: int) -> None:
         if not args.quiet:
-            print(f"  {k}/{n} points done", file=sys.stderr)
+            sys.stderr.write(f"  {k}/{n} points done\n")  # one write: an interrupt cannot split it
 
     sweep(
         args.name, grids, args.out, preset=args.preset, overrides=parse_assignments(args.sets),
