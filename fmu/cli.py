@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 from pathlib import Path
 
@@ -71,6 +72,10 @@ def cmd_build(args: argparse.Namespace) -> int:
     result = build(args.out)
     for path in (result.gouge, result.loader, result.ssp, result.gouge3, result.loader3):
         print(path)
+    if result.no_native_layer:
+        print(f"note: the gouge FMUs carry no native layer library ({result.no_native_layer}); their "
+              "compiled engine runs on numba, which starts slower in a fresh host (docs/fmu.md)",
+              file=sys.stderr)
     return 0
 
 

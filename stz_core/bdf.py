@@ -21,24 +21,45 @@ import math
 import numpy as np
 
 from . import detmath, kernels, numba_cache
+from .bdf_state import (  # noqa: F401  (the layout of the state arrays, re-exported)
+    F_ATOL,
+    F_G0,
+    F_GS,
+    F_H,
+    F_NEWTON_TOL,
+    F_R0,
+    F_RS,
+    F_RTOL,
+    F_T,
+    F_TBOUND,
+    F_TG,
+    F_TOLD,
+    FINISHED,
+    I_EVAL_STOP,
+    I_JAC_STALE,
+    I_KEVAL,
+    I_LU,
+    I_NEQ,
+    I_NFEV,
+    I_NJEV,
+    I_NLU,
+    I_NSTEPS,
+    I_ORDER,
+    I_STATUS,
+    MAX_ORDER,
+    N_F,
+    N_I,
+    NOT_FINITE,
+    RUNNING,
+    TOO_SMALL_STEP,
+)
 
 njit = numba_cache.njit
 
-MAX_ORDER = 5
 NEWTON_MAXITER = 4
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 EPS = float(np.finfo(float).eps)
-
-# float state fs
-F_T, F_H, F_TOLD, F_TBOUND, F_RTOL, F_ATOL, F_NEWTON_TOL = range(7)
-F_G0, F_GS, F_TG, F_R0, F_RS = range(7, 12)
-N_F = 12
-# integer state iv
-I_ORDER, I_NEQ, I_LU, I_STATUS, I_NFEV, I_NJEV, I_NLU, I_NSTEPS, I_KEVAL, I_JAC_STALE, I_EVAL_STOP = range(11)
-N_I = 11
-# status values (NOT_FINITE: the right-hand side at the start, and so the first step, is not finite)
-RUNNING, FINISHED, TOO_SMALL_STEP, NOT_FINITE = 0, 1, -1, -2
 
 _KAPPA = np.array([0.0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415, 0.0])
 GAMMA = np.concatenate(([0.0], np.cumsum(1.0 / np.arange(1, MAX_ORDER + 1))))

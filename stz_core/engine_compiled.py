@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from . import bdf, kernels
+from . import bdf, bdf_state, kernels
 from . import model as mdl
 from .integrators import (
     MAX_STEPS,
@@ -147,39 +147,16 @@ class CompiledIntegrator:
     def restore_history(self, h: dict[str, np.ndarray], strain_rate: float, rho: float) -> bool:
         """Install a :meth:`history` taken under the inputs ``strain_rate``, ``rho`` (True), or
         refuse one that is not such a history of this integrator (False: the next advance
-        starts afresh)."""
-        mine = {"D": self._D, "fs": self._fs, "iv": self._iv, "jac": self._jac, "lu": self._lu,
-                "ipiv": self._ipiv}
-        if set(h) != {*mine, "target"} or any(np.shape(h[k]) != mine[k].shape for k in mine) \
-                or np.shape(h["target"]) != (1,) or not self._plausible(h, strain_rate, rho):
+        starts afresh; :func:`stz_core.bdf_state.plausible_history`)."""
+        if not bdf_state.plausible_history(h, self.model.n, self.rtol, self.atol, strain_rate, rho):
             self.resumable = False
             return False
-        for k, a in mine.items():
+        for k, a in {"D": self._D, "fs": self._fs, "iv": self._iv, "jac": self._jac, "lu": self._lu,
+                     "ipiv": self._ipiv}.items():
             a[...] = h[k]
         self._target = float(h["target"][0])
         self.resumable = True
         return True
-
-    def _plausible(self, h: dict[str, np.ndarray], strain_rate: float, rho: float) -> bool:
-        """Whether a history from outside (a restored state) can be continued safely and is one
-        of this integrator under the inputs ``strain_rate``, ``rho``: finite values, the stepper's
-        mode, this tolerance, an order of 1-5 and row interchanges of the tridiagonal factors that
-        stay in range (the compiled loops index with them and do not check bounds)."""
-        iv, ipiv = np.asarray(h["iv"]), np.asarray(h["ipiv"])
-        fs = np.asarray(h["fs"], dtype=float)
-        finite = [np.asarray(h[k], dtype=float) for k in ("D", "jac", "lu", "target")]
-        finite.append(np.delete(fs, bdf.F_TBOUND))
-        if not all(np.all(np.isfinite(a)) for a in finite):
-            return False
-        n = ipiv.size
-        return bool(
-            1 <= iv[bdf.I_ORDER] <= bdf.MAX_ORDER and iv[bdf.I_NEQ] >= 0 and iv[bdf.I_LU] in (0, 1)
-            and iv[bdf.I_EVAL_STOP] == 1 and fs[bdf.F_TBOUND] == math.inf
-            and np.all((ipiv == np.arange(n)) | (ipiv == np.arange(n) + 1)) and (n == 0 or ipiv[-1] == n - 1)
-            and fs[bdf.F_H] > 0.0 and fs[bdf.F_RTOL] == self.rtol and fs[bdf.F_ATOL] == self.atol
-            and fs[bdf.F_G0] == strain_rate and fs[bdf.F_GS] == 0.0 and fs[bdf.F_R0] == rho
-            and fs[bdf.F_RS] == 0.0
-        )
 
     def _steps(self, x0: np.ndarray, t0: float, t1: float, t_eval: np.ndarray | None, on_step: OnStep | None,
                max_steps: int | None, record: bool, before: tuple[int, ...]) -> Solution:

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "GougeLayer", "LayerOutputs", "LayerState", "SolverError", "WorkCounters", "check_input",
+    "check_step_size",
 ]
 
 
@@ -114,6 +115,12 @@ def check_input(name: str, value: float) -> float:
         return float(REGISTRY[name].validate(value))
     except ParameterError as exc:
         raise ParameterError(f"input {exc}") from None
+
+
+def check_step_size(dt: object) -> None:
+    """Refuse a step size of :meth:`GougeLayer.advance` that is not a positive finite number."""
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
+        raise ParameterError(f"step size dt = {dt!r} must be a positive finite number")
 
 
 class GougeLayer:
@@ -247,8 +254,7 @@ class GougeLayer:
         the strain |strain_rate| dt, :func:`stz_core.integrators.step_budget`); in both
         cases the state is unchanged.
         """
-        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
-            raise ParameterError(f"step size dt = {dt!r} must be a positive finite number")
+        check_step_size(dt)
         s = self._state
         ok = self._validated
         if type(strain_rate) is float and type(rho) is float and ok is not None \

@@ -2,9 +2,10 @@
 hold the C code against the compiled engine and for the benchmarks.
 
 :class:`NativeLib` compiles the layer's numerics once into a folder
-(:func:`stz_fmu.native.compile.layer_library`) and exposes them;
-:class:`NativeLayer` is the C stepper with the interface of
-:class:`stz_core.layer.GougeLayer`'s ``advance``.
+(:func:`stz_fmu.native.compile.layer_library`) and exposes them; its ``layers``
+builds the C stepper with the interface of :class:`stz_core.layer.GougeLayer`
+(:class:`stz_fmu.shared.c_layer.CLayer`, the compiled engine of the pythonfmu FMUs);
+:class:`NativeIntegrator` is the C integrator behind a whole run.
 """
 
 from __future__ import annotations
@@ -16,29 +17,17 @@ from typing import Any
 
 import numpy as np
 
-from stz_core import registry
-
+from ..shared.c_layer import OUTPUT_NAMES, CLayer, LayerLibrary, param_vector
 from .compile import layer_library
+
+__all__ = ["OUTPUT_NAMES", "CLayer", "NativeIntegrator", "NativeLib", "param_vector"]
 
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_long)
 
-#: Output names in the order of the C outputs (fmu/pythonfmu/gouge_model.py's OUTPUTS).
-OUTPUT_NAMES = ("shear_stress", "slip", "localization_fraction", "mu", "band_width", "chi_max", "chi_mean",
-                "mean_plastic_strain_rate", "strain")
-
 
 def _ptr(a: np.ndarray) -> Any:
     return a.ctypes.data_as(_L if a.dtype == np.int64 else _D)
-
-
-def param_vector(params: Mapping[str, Any]) -> np.ndarray:
-    """A resolved parameter set as the C layer takes it: registry order, choices by index."""
-    out = np.empty(len(registry.REGISTRY))
-    for i, (name, p) in enumerate(registry.REGISTRY.items()):
-        v = params[name]
-        out[i] = p.choices.index(v) if p.kind == "choice" else float(v)
-    return out
 
 
 class NativeLib:
@@ -46,9 +35,10 @@ class NativeLib:
 
     def __init__(self, work: Path) -> None:
         self.path = layer_library(Path(work))
-        lib = ctypes.CDLL(str(self.path))
-        self.lib = lib
-        d, i, p = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
+        #: the layer functions, as the pythonfmu FMUs load them
+        self.layers = LayerLibrary(self.path)
+        lib = self.lib = self.layers.lib
+        d, i = ctypes.c_double, ctypes.c_int
         lib.stzx_point.argtypes = [d, d, d, d, _D, _D]
         lib.stzx_rhs.argtypes = [i, _D, d, d, _D, _D, _D]
         lib.stzx_plastic_rates.argtypes = [i, _D, d, d, _D, _D]
@@ -60,12 +50,6 @@ class NativeLib:
         lib.stzx_band_width.restype = d
         lib.stzx_coefficients.argtypes = [_D, _D, _D]
         lib.stzx_constants.argtypes = [_D, _D]
-        lib.stzx_layer_new.argtypes = [_D]
-        lib.stzx_layer_new.restype = p
-        lib.stzx_layer_free.argtypes = [p]
-        lib.stzx_layer_advance.argtypes = [p, d, d, d, ctypes.c_char_p, ctypes.c_size_t]
-        lib.stzx_layer_advance.restype = i
-        lib.stzx_layer_read.argtypes = [p, _D, _D, _D, _L, _D]
 
     def point(self, chi: float, mu: float, sr: float, rho: float, c: np.ndarray) -> np.ndarray:
         out = np.empty(6)
@@ -101,51 +85,14 @@ class NativeLib:
         self.lib.stzx_coefficients(_ptr(a), _ptr(g), _ptr(e))
         return a, g, e
 
+    def layer(self, params: Mapping[str, Any]) -> CLayer:
+        """The C stepper of a resolved parameter set."""
+        return CLayer(self.layers, params)
+
     def constants(self, params: Mapping[str, Any]) -> np.ndarray:
         c = np.empty(18)
         self.lib.stzx_constants(_ptr(param_vector(params)), _ptr(c))
         return c
-
-
-class NativeLayer:
-    """The C layer stepped from Python: ``advance(dt, strain_rate, rho)`` as GougeLayer's."""
-
-    def __init__(self, lib: NativeLib, params: Mapping[str, Any]) -> None:
-        self._lib = lib
-        self.params = dict(params)
-        self.n = int(params["n_cells"])
-        self._vec = param_vector(params)
-        self._h = lib.lib.stzx_layer_new(_ptr(self._vec))
-        if not self._h:
-            raise MemoryError("the native layer could not be allocated")
-
-    def __del__(self) -> None:
-        h, self._h = getattr(self, "_h", None), None
-        if h:
-            self._lib.lib.stzx_layer_free(h)
-
-    def advance(self, dt: float, strain_rate: float, rho: float) -> dict[str, float]:
-        """One step; raises ValueError (bad input) or RuntimeError (solver) with the C message."""
-        msg = ctypes.create_string_buffer(512)
-        status = self._lib.lib.stzx_layer_advance(self._h, dt, strain_rate, rho, msg, 512)
-        if status == 1:
-            raise ValueError(msg.value.decode())
-        if status == 2:
-            raise RuntimeError(msg.value.decode())
-        return self.outputs()
-
-    def read(self) -> dict[str, Any]:
-        """time, next_step, x, outputs, counters and plastic rates of the current state."""
-        tn, x = np.empty(2), np.empty(self.n + 3)
-        out, counters, gpl = np.empty(len(OUTPUT_NAMES)), np.zeros(4, dtype=np.int64), np.empty(self.n)
-        self._lib.lib.stzx_layer_read(self._h, _ptr(tn), _ptr(x), _ptr(out), _ptr(counters), _ptr(gpl))
-        return {"time": tn[0], "next_step": tn[1], "x": x,
-                "outputs": dict(zip(OUTPUT_NAMES, out, strict=True)),
-                "counters": counters, "plastic_strain_rate": gpl}
-
-    def outputs(self) -> dict[str, float]:
-        """The scalar outputs at the current state."""
-        return self.read()["outputs"]
 
 
 class NativeIntegrator:

@@ -1,10 +1,12 @@
 """The gouge layer's model as a co-simulation slave, for both FMI versions.
 
-A thin layer over :class:`stz_core.layer.GougeLayer`: parameters are the
-registry's, each step is one ``advance(step_size, strain_rate, rho)`` with the
-inputs held over the step, and the outputs are the layer's.  The inputs are
-checked by the core against the registry's ranges only, so whatever the
-registry allows (for example a negative strain rate) the FMU accepts.
+A thin layer over :class:`stz_core.layer.GougeLayer` (inside a built FMU, for the
+compiled engine, its C twin :class:`stz_fmu.shared.c_layer.CLayer`: see
+:func:`stz_fmu.shared._core.new_layer`): parameters are the registry's, each step
+is one ``advance(step_size, strain_rate, rho)`` with the inputs held over the
+step, and the outputs are the layer's.  The inputs are checked by the core
+against the registry's ranges only, so whatever the registry allows (for
+example a negative strain rate) the FMU accepts.
 
 The FMI side (variables, state machine, refusals, clock, state format) is
 :class:`stz_fmu.pythonfmu.shell_base.ShellBase`; this module holds only the model, and
@@ -25,7 +27,6 @@ from ..shared.clock import default_experiment
 from .shell_base import Refusal
 
 registry = _core.registry
-layer_module = _core.layer
 
 #: Registry entries that are FMU inputs rather than parameters.
 INPUTS: tuple[str, ...] = ("strain_rate", "rho")
@@ -73,7 +74,8 @@ class GougeModel:
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self._layer = layer_module.GougeLayer(registry.resolve(), resolved=True)
+        _core.attach(self.resources)
+        self._layer = _core.new_layer(registry.resolve())
         self._out = self._layer.outputs()
         self.add_string_parameter(
             "preset",
@@ -106,9 +108,11 @@ class GougeModel:
     def initialize_model(self) -> None:
         """Build the layer from the parameters (refused by the registry's checks)."""
         params = self.resolved_parameters()
-        self._layer = layer_module.GougeLayer(params, resolved=True)
+        self._layer = _core.new_layer(params)
         self._values = {k: (v if k == "preset" else params[k]) for k, v in self._values.items()}
         self._out = self._layer.outputs()
+        if params["engine"] == "compiled":
+            self.log(f"engine = compiled runs in {_core.compiled_engine()}")
 
     def step_model(self, current_time: float, step_size: float) -> None:
         """One ``advance`` with the inputs held; the core validates the inputs."""
@@ -117,7 +121,7 @@ class GougeModel:
         except registry.ParameterError as exc:
             raise Refusal(f"{self.call('DoStep')} at t = {current_time!r} s refused: {exc}; "
                           "the state is unchanged", discard=True) from None
-        except layer_module.SolverError as exc:
+        except _core.layer.SolverError as exc:
             raise Refusal(f"{self.call('DoStep')} at t = {current_time!r} s discarded: {exc}; "
                           "the state is unchanged", "discard", discard=True) from None
         self._out = out
@@ -140,12 +144,12 @@ class GougeModel:
         if not isinstance(params, dict):
             raise ValueError(f"'params' is a {type(params).__name__}, not a mapping")
         resolved = registry.resolve(overrides=params)
-        saved = layer_module.LayerState.from_dict(state["layer"])
+        saved = _core.layer.LayerState.from_dict(state["layer"])
         _check_layer_state(saved, resolved)
         if resolved == dict(self._layer.params):
             layer = self._layer
         else:
-            layer = layer_module.GougeLayer(resolved, resolved=True)
+            layer = _core.new_layer(resolved)
         if saved.y.shape != (layer.n + 3,):
             raise ValueError(f"the layer state has {saved.y.size} entries; a grid of "
                              f"{layer.n} cells needs {layer.n + 3}")

@@ -7,8 +7,10 @@ from dist/ or anywhere else.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
-from collections.abc import Iterable, Mapping, Sequence
+import sys
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +38,30 @@ def build_once(tmp_path_factory: pytest.TempPathFactory) -> BuildResult:
 def fmus(tmp_path_factory: pytest.TempPathFactory) -> BuildResult:
     """The FMUs of the working tree, built into a session temporary folder."""
     return build_once(tmp_path_factory)
+
+
+@contextlib.contextmanager
+def failing_layers(package: str, error: Callable[[Any], BaseException]) -> Iterator[Any]:
+    """Make every step of the vendored core of the FMU package ``package`` (``stzgouge_<hash>``)
+    raise ``error(vendored layer module)``, for tests of how the FMU handles a failing
+    step: the numba engine's integration (``GougeLayer.integrate``, so that the layer's own
+    handling runs) and the C layer's step (``CLayer.advance``, which runs the compiled
+    engine inside a built FMU)."""
+    layer = sys.modules[f"{package}_code.stz_core.layer"]
+    c_layer = sys.modules.get(f"{package}_code.fmu.shared.c_layer")  # (absent: no C layer loaded)
+
+    def fail(self: Any, *args: Any, **kwargs: Any) -> Any:
+        raise error(layer)
+
+    saved = [(layer.GougeLayer, "integrate")] + ([(c_layer.CLayer, "advance")] if c_layer else [])
+    originals = [getattr(cls, name) for cls, name in saved]
+    for cls, name in saved:
+        setattr(cls, name, fail)
+    try:
+        yield layer
+    finally:
+        for (cls, name), original in zip(saved, originals, strict=True):
+            setattr(cls, name, original)
 
 
 def start_values(params: Mapping[str, Any]) -> dict[str, Any]:

@@ -5,7 +5,6 @@ same checks as the FMI 2.0 unit's, with FMI 3.0's statuses."""
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ from fmu3_fixtures import (  # noqa: F401  (fixtures)
     fmu3_source_hash_fixture,
     step_core_profiles,
 )
-from fmu_fixtures import OUTPUT_NAMES, start_values
+from fmu_fixtures import OUTPUT_NAMES, failing_layers, start_values
 from stz_fmu.hosts.host import InitializationError
 from stz_fmu.hosts.host3 import LoadedSlave3, load3
 
@@ -197,21 +196,13 @@ def test_a_solver_failure_gives_discard_with_a_message_and_leaves_the_state(fmu3
     vendored core for one step."""
     p = resolve(overrides={"n_cells": N_CELLS})
     s = load3(fmu3, "solver", start_values(p))
-    layer_module = sys.modules[f"stzgouge3_{fmu3_source_hash}_code.stz_core.layer"]
-    original = layer_module.GougeLayer.integrate
-
-    def failing(self, *args, **kwargs):
-        raise layer_module.SolverError("integrator failed at t = 0 s: injected for the test")
-
     try:
         _run(s, 0.0, 3)
         before = _snapshot(s)
-        layer_module.GougeLayer.integrate = failing
-        try:
-            with pytest.raises(FMICallException) as exc:
-                s.fmu.doStep(3 * DT, DT)
-        finally:
-            layer_module.GougeLayer.integrate = original
+        with failing_layers(f"stzgouge3_{fmu3_source_hash}", lambda core: core.SolverError(
+                "integrator failed at t = 0 s: injected for the test")), \
+                pytest.raises(FMICallException) as exc:
+            s.fmu.doStep(3 * DT, DT)
         assert exc.value.status == DISCARD
         assert "injected for the test" in s.messages("discard")[-1]
         assert _snapshot(s) == before

@@ -129,18 +129,17 @@ def test_the_build_refuses_vendored_code_with_absolute_core_imports(tmp_path):
 
 _MARKED = """
 
-# test marker: this build reports twice the shear stress
-_outputs_of = GougeLayer.outputs_of
+# test marker: this build reports twice the shear stress (in every LayerOutputs, so whichever
+# implementation steps the layer, numba or the FMU's C layer)
+_init = LayerOutputs.__init__
 
 
-def _marked(self, t, y, rho, strain_rate):
-    import dataclasses
-
-    o = _outputs_of(self, t, y, rho, strain_rate)
-    return dataclasses.replace(o, shear_stress=2.0 * o.shear_stress)
+def _marked(self, *args, **kwargs):
+    _init(self, *args, **kwargs)
+    object.__setattr__(self, "shear_stress", 2.0 * self.shear_stress)
 
 
-GougeLayer.outputs_of = _marked
+LayerOutputs.__init__ = _marked
 """
 
 

@@ -17,7 +17,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard, fmi2Fatal
-from fmu_fixtures import OUTPUT_NAMES, assert_close, step_core
+from fmu_fixtures import OUTPUT_NAMES, assert_close, failing_layers, step_core
 from stz_fmu.hosts import host
 
 from stz_core.registry import resolve
@@ -292,19 +292,11 @@ def test_the_host_process_survives_each_mistake_and_exits_normally(fmus, mistake
 def test_an_internal_error_in_the_model_is_refused_not_raised_into_the_binary(fmus, gouge):
     """A defect in the model code (here an injected ZeroDivisionError in the
     vendored core) gives fmi2Discard with a message, not fmi2Fatal and a crash."""
-    layer_module = sys.modules[f"stzgouge_{fmus.source_hash}_code.stz_core.layer"]
-    original = layer_module.GougeLayer.advance
-
-    def broken(self, *args, **kwargs):
-        raise ZeroDivisionError("injected for the test")
-
     before = _readings(gouge)
-    layer_module.GougeLayer.advance = broken
-    try:
-        with pytest.raises(FMICallException) as exc:
-            gouge.fmu.doStep(DT, DT)
-    finally:
-        layer_module.GougeLayer.advance = original
+    with failing_layers(f"stzgouge_{fmus.source_hash}",
+                        lambda core: ZeroDivisionError("injected for the test")), \
+            pytest.raises(FMICallException) as exc:
+        gouge.fmu.doStep(DT, DT)
     assert exc.value.status == fmi2Discard
     assert "internal error" in gouge.messages("error")[-1]
     assert "injected for the test" in gouge.messages("error")[-1]

@@ -4,13 +4,12 @@ bad inputs, time jumps and bad parameters without losing the state."""
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard, fmi2Fatal
-from fmu_fixtures import OUTPUT_NAMES, assert_close, start_values, step_core
+from fmu_fixtures import OUTPUT_NAMES, assert_close, failing_layers, start_values, step_core
 from stz_fmu.hosts import host
 
 from stz_core.registry import REGISTRY, resolve
@@ -190,21 +189,13 @@ def test_a_solver_failure_gives_discard_with_a_message_and_leaves_the_state(fmus
     vendored core for one step (the host's stz_core is a different module)."""
     p = resolve(overrides={"n_cells": N_CELLS})
     s = host.load(fmus.gouge, "solver", start_values(p))
-    layer_module = sys.modules[f"stzgouge_{fmus.source_hash}_code.stz_core.layer"]
-    original = layer_module.GougeLayer.integrate
-
-    def failing(self, *args, **kwargs):
-        raise layer_module.SolverError("integrator failed at t = 0 s: injected for the test")
-
     try:
         _run(s, 0.0, 4)
         before = s.get_reals(OUTPUT_NAMES)
-        layer_module.GougeLayer.integrate = failing
-        try:
-            with pytest.raises(FMICallException) as exc:
-                s.fmu.doStep(4 * DT, DT)
-        finally:
-            layer_module.GougeLayer.integrate = original
+        with failing_layers(f"stzgouge_{fmus.source_hash}", lambda core: core.SolverError(
+                "integrator failed at t = 0 s: injected for the test")), \
+                pytest.raises(FMICallException) as exc:
+            s.fmu.doStep(4 * DT, DT)
         assert exc.value.status == fmi2Discard
         assert "injected for the test" in s.messages("discard")[-1]
         assert s.get_reals(OUTPUT_NAMES) == before

@@ -16,13 +16,13 @@ import ctypes
 import numpy as np
 import pytest
 from native_fixtures import CParam, CPreset, native_lib
-from stz_fmu.native.clayer import OUTPUT_NAMES, NativeLayer
+from stz_fmu.native.clayer import OUTPUT_NAMES
 from stz_fmu.shared.loader_params import LOADER_REGISTRY
 
 from stz_core import bdf, kernels
 from stz_core import model as mdl
 from stz_core.layer import GougeLayer
-from stz_core.registry import PRESETS, REGISTRY, resolve
+from stz_core.registry import PRESETS, REGISTRY, ParameterError, resolve
 
 CASES = [
     {"diffusion_form": "linear", "B": 0.37, "D0": 50.0},
@@ -180,39 +180,46 @@ RUNS = {
 
 
 @pytest.mark.parametrize("run", sorted(RUNS))
-def test_c_stepper_takes_the_compiled_engines_steps(lib, run):
+def test_c_stepper_takes_the_compiled_engines_steps_to_the_last_bit(lib, run):
+    """The C stepper (the compiled engine of the pythonfmu FMUs, stz_fmu.shared.c_layer)
+    against GougeLayer on the numba engine: equal outputs, profiles, states, next step
+    sizes and work counters at every communication point, bit for bit."""
     over, inputs = RUNS[run]
     over = dict(over)
     p = resolve(preset=over.pop("preset", None), overrides=over)
     core = GougeLayer(p, resolved=True)
     assert core.engine == "compiled"
-    native = NativeLayer(lib, p)
+    native = lib.layer(p)
     for g, r in inputs:
         o = core.advance(1e-4, g, r)
         got = native.advance(1e-4, g, r)
-        for name in OUTPUT_NAMES:
-            want = getattr(o, name)
-            # the core's outputs come from the compiled twins too (kernels.layer_outputs)
-            assert got[name] == pytest.approx(want, rel=1e-9, abs=1e-15), name
-    state = native.read()
-    c = core.counters
-    assert list(state["counters"]) == [c.nfev, c.njev, c.nlu, c.nsteps]
-    assert np.array_equal(state["x"], core.get_state().x) or \
-        np.max(np.abs(state["x"] - core.get_state().x)) < 1e-14
-    assert state["next_step"] == core.get_state().next_step
+        for name in (*OUTPUT_NAMES, "time"):
+            assert getattr(got, name) == getattr(o, name), name
+        assert np.array_equal(got.chi, o.chi)
+        assert np.array_equal(got.plastic_strain_rate, o.plastic_strain_rate)
+        a, b = native.get_state(), core.get_state()
+        assert np.array_equal(a.x, b.x) and a.next_step == b.next_step and a.time == b.time
+    assert native.counters == core.counters
 
 
-def test_c_stepper_refuses_bad_inputs_and_keeps_its_state(lib):
-    native = NativeLayer(lib, resolve(overrides={"n_cells": 8}))
+def test_c_stepper_refuses_bad_inputs_with_the_cores_messages_and_keeps_its_state(lib):
+    p = resolve(overrides={"n_cells": 8})
+    native, core = lib.layer(p), GougeLayer(p, resolved=True)
     native.advance(1e-4, 100.0, 0.0)
-    before = native.read()
+    core.advance(1e-4, 100.0, 0.0)
+    before = native.get_state()
     for dt, g, r, text in [(0.0, 100.0, 0.0, "dt"), (1e-4, float("nan"), 0.0, "strain_rate"),
                            (1e-4, 1e12, 0.0, "strain_rate"), (1e-4, 100.0, -1.0, "rho"),
-                           (float("inf"), 100.0, 0.0, "dt")]:
-        with pytest.raises(ValueError, match=text):
+                           (float("inf"), 100.0, 0.0, "dt"), ("1e-4", 100.0, 0.0, "dt"),
+                           (1e-4, "100", 0.0, "strain_rate")]:
+        with pytest.raises(ParameterError, match=text) as mine:
             native.advance(dt, g, r)
-    after = native.read()
-    assert np.array_equal(before["x"], after["x"]) and before["time"] == after["time"]
+        with pytest.raises(ParameterError) as theirs:
+            core.advance(dt, g, r)
+        assert str(mine.value) == str(theirs.value)
+    after = native.get_state()
+    assert np.array_equal(before.x, after.x) and before.time == after.time
+    assert native.advance(1e-4, 100.0, 0.0).shear_stress == core.advance(1e-4, 100.0, 0.0).shear_stress
 
 
 def test_c_elementary_functions_equal_detmath_to_the_last_bit(lib):

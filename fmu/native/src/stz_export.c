@@ -1,7 +1,9 @@
-/* The layer's numerics as a plain shared library (no FMI), for the tests that hold
- * the C code against the compiled engine and for the benchmarks: exported entry
- * points over stz_model.h, stz_bdf.h and stz_layer.h. */
+/* The layer's numerics as a plain shared library (no FMI): the compiled engine of the
+ * pythonfmu FMUs (fmu/shared/c_layer.py: the stepper, its state and its continuation), and
+ * for the tests that hold the C code against the compiled engine and for the benchmarks:
+ * exported entry points over stz_model.h, stz_bdf.h and stz_layer.h. */
 #include <stdlib.h>
+#include <string.h>
 
 #include "stz_layer.h"
 #include "stz_math.h"
@@ -77,6 +79,50 @@ EXPORT void stzx_layer_read(const stz_layer *L, double *time_next, double *x, do
     for (i = 0; i < STZ_N_OUT; i++) out[i] = L->out[i];
     for (i = 0; i < 4; i++) counters[i] = L->counters[i];
     for (i = 0; i < L->n; i++) gpl[i] = L->gpl[i];
+}
+
+/* The stepper's continuation (the compiled engine's history, CompiledIntegrator.history):
+ * the integrator's arrays in numpy's row-major layout (D: rows x (n + 3), jac: 6 x (n + 1),
+ * lu: 7 x (n + 1)), fs, iv, ipiv and the stepper's target; returns whether the layer
+ * continues it at its next advance under the inputs it holds. */
+EXPORT int stzx_layer_history(const stz_layer *L, double *D, double *fs, long *iv, double *jac, double *lu,
+                              long *ipiv, double *target) {
+    const stz_bdf *b = &L->bdf;
+    int m = L->n + 1;
+    memcpy(D, b->D, sizeof(double) * STZ_BDF_ROWS * b->n3);
+    memcpy(fs, b->fs, sizeof b->fs);
+    memcpy(iv, b->iv, sizeof b->iv);
+    memcpy(jac, b->jac, sizeof(double) * 6 * m);
+    memcpy(lu, b->lu, sizeof(double) * 7 * m);
+    memcpy(ipiv, b->ipiv, sizeof(long) * L->n);
+    *target = L->target;
+    return L->continues;
+}
+
+/* Install a state (GougeLayer.set_state): time, next step (0: none), x (n + 3) and the inputs
+ * last held; with history != 0 also the integrator's arrays (as stzx_layer_history gives
+ * them, checked by the caller), which the next advance under the same inputs continues. */
+EXPORT void stzx_layer_install(stz_layer *L, double time, double next_step, const double *x, double strain_rate,
+                               double rho, int history, const double *D, const double *fs, const long *iv,
+                               const double *jac, const double *lu, const long *ipiv, double target) {
+    stz_bdf *b = &L->bdf;
+    int m = L->n + 1;
+    L->time = time;
+    L->next_step = next_step;
+    memcpy(L->x, x, sizeof(double) * (L->n + 3));
+    L->strain_rate = L->held_strain_rate = strain_rate;
+    L->rho = L->held_rho = rho;
+    L->continues = history != 0;
+    if (L->continues) {
+        memcpy(b->D, D, sizeof(double) * STZ_BDF_ROWS * b->n3);
+        memcpy(b->fs, fs, sizeof b->fs);
+        memcpy(b->iv, iv, sizeof b->iv);
+        memcpy(b->jac, jac, sizeof(double) * 6 * m);
+        memcpy(b->lu, lu, sizeof(double) * 7 * m);
+        memcpy(b->ipiv, ipiv, sizeof(long) * L->n);
+        L->target = target;
+    }
+    stz_layer_update_outputs(L);
 }
 
 EXPORT int stzx_param_count(void) { return STZP_COUNT; }
