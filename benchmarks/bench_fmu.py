@@ -4,7 +4,10 @@ each engine (registry option ``engine``: compiled and scipy).
 One paper scenario is run for a fixed number of communication steps,
 (a) through the FMU with fmpy's FMU2Slave (doStep, then getReal of every
 output, as a master does) and (b) with ``GougeLayer.advance`` at the same
-steps, with the same engine.  The stepping loops are timed in process CPU time
+steps, with the same engine.  The FMU as built runs the compiled engine in C
+(its native layer library, where this machine has a C compiler), the direct
+stepping on numba: the same steps, so the ratio also compares the two
+implementations.  The stepping loops are timed in process CPU time
 (the FMU runs inside this process; CPU time is far less disturbed than wall
 time by other jobs on a shared machine), after one untimed warm-up of each
 (which also loads or compiles the compiled engine's code, the FMU's vendored
@@ -14,7 +17,7 @@ starts.  Engines and the two ways of stepping are interleaved in every repeat
 step of each, the ratio FMU / direct of the medians with the range of the
 repeats' own ratios, and the FMI layer's overhead per step.  The overhead is
 measured within each FMU run as its loop time minus the time spent inside the
-layer's ``advance`` (the FMU's vendored ``GougeLayer.advance`` is wrapped with
+layer's ``advance`` (the FMU's own layer classes' ``advance`` is wrapped with
 a clock, which itself adds two clock reads to each FMU step), which is far less
 noisy than the difference of two runs; "overhead / direct" is that overhead
 relative to the direct run.  The two runs are also checked to give the same
@@ -31,6 +34,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from fmpy import extract
 from stz_fmu.build import build
@@ -60,27 +64,35 @@ def time_direct(params: dict, dt: float, n_steps: int) -> tuple[float, float]:
 
 
 class AdvanceClock:
-    """Wraps ``GougeLayer.advance`` of the FMU's own (vendored) core to add up the
-    CPU time spent inside it, so that the FMU's overhead per step is measured
-    within one run rather than as a difference of two noisy runs."""
+    """Wraps the ``advance`` of the FMU's own layer classes (the vendored core's
+    ``GougeLayer`` and, where the FMU runs the compiled engine in C, its ``CLayer``) to
+    add up the CPU time spent inside them, so that the FMU's overhead per step is
+    measured within one run rather than as a difference of two noisy runs."""
 
-    def __init__(self, layer_module: object) -> None:
-        self.cls = layer_module.GougeLayer  # type: ignore[attr-defined]
-        self.original = self.cls.advance
+    def __init__(self, package: str) -> None:
+        modules = [sys.modules[f"{package}.stz_core.layer"].GougeLayer]  # type: ignore[attr-defined]
+        c_layer = sys.modules.get(f"{package}.fmu.shared.c_layer")
+        if c_layer is not None:
+            modules.append(c_layer.CLayer)  # type: ignore[attr-defined]
+        self.originals = {cls: cls.advance for cls in modules}
         self.inside = 0.0
         clock = self
 
-        def advance(layer: object, *args: object) -> object:
-            t0 = time.process_time()
-            try:
-                return clock.original(layer, *args)
-            finally:
-                clock.inside += time.process_time() - t0
+        def wrap(original: Any) -> Any:
+            def advance(layer: object, *args: object) -> object:
+                t0 = time.process_time()
+                try:
+                    return original(layer, *args)
+                finally:
+                    clock.inside += time.process_time() - t0
+            return advance
 
-        self.cls.advance = advance
+        for cls, original in self.originals.items():
+            cls.advance = wrap(original)
 
     def restore(self) -> None:
-        self.cls.advance = self.original
+        for cls, original in self.originals.items():
+            cls.advance = original
 
 
 def time_fmu(fmu_dir: Path, source_hash: str, params: dict, dt: float,
@@ -92,7 +104,7 @@ def time_fmu(fmu_dir: Path, source_hash: str, params: dict, dt: float,
     start = {k: v for k, v in params.items() if k in names and v != DEFAULTS[k]}
     start.update(strain_rate=float(params["strain_rate"]), rho=float(params["rho"]))
     s = host.load(fmu_dir, "bench", start)
-    clock = AdvanceClock(sys.modules[f"stzgouge_{source_hash}_code.stz_core.layer"])
+    clock = AdvanceClock(f"stzgouge_{source_hash}_code")
     vrs = [s.vr(n) for n in OUTPUT_NAMES]
     i_stress = OUTPUT_NAMES.index("shear_stress")
     try:

@@ -8,22 +8,30 @@ time of each phase.  The parent starts it with ``subprocess`` and takes the
 times relative to the moment just before the process is spawned (same clock,
 ``time.time``), so the interpreter's own start counts.
 
-The compiled engine's code is cached per user, keyed by the vendored package's
-name (`docs/model.md`, *Compile cache*), so each FMU build compiles once on a
-machine, in its first host process.  ``NUMBA_CACHE_DIR`` points every host at
-a private cache folder of this benchmark:
+The FMU as built steps its compiled engine in C (its native layer library,
+``docs/fmu.md``, *Which implementation runs the compiled engine*); a copy without
+the library (:func:`stz_fmu.build.without_native_layer`) runs it on numba, whose
+code is cached per user, keyed by the vendored package's name (`docs/model.md`,
+*Compile cache*), so that it compiles once on a machine, in its first host
+process.  ``NUMBA_CACHE_DIR`` points every host at a private cache folder of
+this benchmark.  The rows:
 
-* cold: a fresh, empty folder per process: the first use of this build on a machine;
-* warm: one folder, already filled by a cold process: every later host process;
-* scipy: engine ``scipy`` (no compiled code), for the cost of the process
-  without the compiled engine.
+* C: the FMU as built (nothing compiled at run time, no numba);
+* numba cold: the copy without the library, a fresh, empty cache folder per
+  process: the first use of this build on a machine;
+* numba warm: the same, one folder already filled by a cold process: every later
+  host process;
+* scipy: engine ``scipy`` (no compiled code).
+
+The warm rows (C, numba, scipy) are interleaved process by process.
 
 The host's own CPU time up to its first doStep is printed too: on a loaded
 machine it estimates what the wall time would be on an idle one.
 
     python benchmarks/bench_fmu_start.py [--cold 2] [--warm 5] [--fmu StzGouge.fmu]
 
-Without ``--fmu`` the FMU is built first.  Prints a Markdown table (medians).
+Without ``--fmu`` the FMU is built first (with its native library where the machine
+has a C compiler).  Prints a Markdown table (medians).
 """
 
 from __future__ import annotations
@@ -108,16 +116,21 @@ def main() -> None:
             t0 = time.perf_counter()
             fmu = build(root / "dist").gouge
             print(f"built {fmu.name} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-        runs: dict[str, list[dict[str, float]]] = {"cold": [], "warm": [], "scipy": []}
+        from stz_fmu.build import without_native_layer
+
+        numba_fmu = without_native_layer(fmu, root / "numba.fmu")
+        runs: dict[str, list[dict[str, float]]] = {"c": [], "cold": [], "warm": [], "scipy": []}
         for i in range(args.cold):
-            runs["cold"].append(host_run(fmu, "compiled", root / f"cold{i}", args.timeout))
+            runs["cold"].append(host_run(numba_fmu, "compiled", root / f"cold{i}", args.timeout))
         warm_cache = root / "cold0"  # filled by the first cold process
-        for _ in range(args.warm):  # interleaved with the scipy engine
-            runs["warm"].append(host_run(fmu, "compiled", warm_cache, args.timeout))
+        for _ in range(args.warm):  # interleaved
+            runs["c"].append(host_run(fmu, "compiled", root / "unused", args.timeout))
+            runs["warm"].append(host_run(numba_fmu, "compiled", warm_cache, args.timeout))
             runs["scipy"].append(host_run(fmu, "scipy", root / "unused", args.timeout))
     labels = {
-        "cold": "compiled, first process of the build (empty cache)",
-        "warm": "compiled, later processes (cache filled)",
+        "c": "compiled engine in C (the FMU as built)",
+        "cold": "compiled engine on numba, first process of the build (empty cache)",
+        "warm": "compiled engine on numba, later processes (cache filled)",
         "scipy": "scipy engine (nothing compiled)",
     }
     print("| host process | processes | " + " | ".join(f"{p} (s)" for p in PHASES)

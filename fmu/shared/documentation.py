@@ -21,13 +21,17 @@ loads it and runs the model code in that interpreter.  The host therefore needs<
 <ul>
 <li>a CPython (3.11 or newer) in the process: a Python host such as fmpy, libcosimpy or the
 <code>stz cosim</code> command has one by construction;</li>
-<li>numpy and scipy importable from that Python (the model code itself, a private copy of the
-<code>stz_core</code> package under a build-specific name, is inside <code>resources/</code>).</li>
+<li>numpy importable from that Python (the model code itself, a private copy of the
+<code>stz_core</code> package under a build-specific name, is inside <code>resources/</code>);
+scipy too for the gouge's <code>engine = scipy</code>, and numba for its default compiled engine where
+the gouge FMU's native layer library cannot run: the library (<code>resources/*/native/</code>,
+compiled at the build) runs the compiled engine in C on the platform it was compiled for, and the
+FMU logs at the end of its initialization which implementation runs.</li>
 </ul>
 <p>A non-Python master (a C, C++ or Java co-simulation tool) must make the Python C API available
 before it loads the FMU, on Linux by preloading the Python shared library
 (<code>LD_PRELOAD=libpython3.11.so.1.0</code>) with <code>PYTHONHOME</code>/<code>PYTHONPATH</code>
-pointing at a Python that has numpy and scipy.  <code>needsExecutionTool</code> is true for this
+pointing at a Python that has these packages.  <code>needsExecutionTool</code> is true for this
 reason.</p>
 <p>Every module inside the FMU has a name that contains a hash of its sources, so two different
 builds, or a process that imports another <code>stz_core</code>, do not share code with it.</p>

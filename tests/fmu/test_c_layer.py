@@ -68,7 +68,15 @@ def test_a_state_with_its_history_continues_bit_for_bit_in_the_other_implementat
     assert _same(source.advance(DT, 50.0, 1e-4), target.advance(DT, 50.0, 1e-4))
 
 
-@pytest.mark.parametrize("tamper", ["order", "ipiv", "nan", "inputs", "rtol", "shape", "missing"])
+#: Histories that are not plausible: (array, index, value); value None removes the array and
+#: index None drops the last column of a 2-d array.
+TAMPERED = {
+    "order": ("iv", 0, 99), "ipiv": ("ipiv", 3, 10**9), "nan": ("D", (2, 1), np.nan),
+    "inputs": ("fs", 7, 50.0), "rtol": ("fs", 4, 1e-3), "shape": ("D", None, 0.0), "missing": ("lu", 0, None),
+}
+
+
+@pytest.mark.parametrize("tamper", sorted(TAMPERED))
 def test_a_history_that_is_not_plausible_restarts_the_c_layer_as_it_restarts_the_core(lib, tamper):
     """The C loops index with the history's row interchanges unchecked: a history that is
     not one of this integrator under the state's inputs is not installed; the layer
@@ -78,20 +86,13 @@ def test_a_history_that_is_not_plausible_restarts_the_c_layer_as_it_restarts_the
         numba.advance(DT, 100.0, 0.0)
     saved = numba.get_state()
     h = {k: np.array(v, copy=True) for k, v in saved.history.items()}
-    if tamper == "order":
-        h["iv"][0] = 99
-    elif tamper == "ipiv":
-        h["ipiv"][3] = 10**9
-    elif tamper == "nan":
-        h["D"][2, 1] = np.nan
-    elif tamper == "inputs":
-        h["fs"][7] = 50.0
-    elif tamper == "rtol":
-        h["fs"][4] = 1e-3
-    elif tamper == "shape":
-        h["D"] = h["D"][:, :-1]
+    key, index, value = TAMPERED[tamper]
+    if value is None:
+        del h[key]
+    elif index is None:
+        h[key] = h[key][:, :-1]
     else:
-        del h["lu"]
+        h[key][index] = value
     bad = LayerState(saved.time, saved.x, saved.next_step, saved.strain_rate, saved.rho, h)
     bare = LayerState(saved.time, saved.x, saved.next_step, saved.strain_rate, saved.rho)
     c.set_state(bad)
