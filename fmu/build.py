@@ -198,16 +198,16 @@ def stage_package(root: Path, package: str, core_dir: Path,
 def native_layer(work: Path) -> tuple[Path | None, str | None]:
     """Compile the native layer library (the compiled engine in C, :mod:`stz_fmu.shared.c_layer`)
     into ``work/native``, with the platform it runs on: (that folder, None), or (None, why
-    not) where this machine has no C compiler."""
+    not) where this machine has no C compiler or its compiler fails on the sources."""
     import platform
 
-    from .native.compile import CompilerMissingError, layer_library
+    from .native.compile import CompileError, CompilerMissingError, layer_library
 
     folder = work / "native"
     try:
         lib = layer_library(work / "native_build")
-    except CompilerMissingError as exc:
-        return None, str(exc)
+    except (CompilerMissingError, CompileError) as exc:  # the FMUs then run on numba
+        return None, str(exc).splitlines()[0]
     folder.mkdir()
     shutil.copy2(lib, folder / "libstz_layer.so")
     (folder / "platform.txt").write_text(f"{platform.system()}-{platform.machine()}\n")

@@ -299,3 +299,15 @@ def test_a_build_without_a_c_compiler_makes_fmus_that_run_on_numba(tmp_path, mon
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert "note: the gouge FMUs carry no native layer library (no C compiler" in done.stderr
+
+
+def test_a_compiler_that_fails_on_the_sources_leaves_the_fmus_on_numba(tmp_path, monkeypatch):
+    from stz_fmu.native import compile as native_compile
+
+    def failing(*args, **kwargs):
+        raise native_compile.CompileError("cc failed on the native sources:\nstz_layer.c:1: error: injected")
+
+    monkeypatch.setattr(native_compile, "compile_library", failing)
+    result = build(tmp_path / "dist")
+    assert result.no_native_layer == "cc failed on the native sources:"
+    assert not [n for n in zipfile.ZipFile(result.gouge).namelist() if "/native/" in n]
