@@ -327,15 +327,18 @@ def _build_one(stage: Path, package: str, module: str, cls: type, fmu_name: str,
 def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildResult:
     """Build both FMI 2.0 FMUs, the SSP file and both FMI 3.0 FMUs into ``out_dir``.
 
-    ``core_dir`` is the core package to vendor (default: the installed
-    ``stz_core``); it exists so that tests can build from a modified copy
-    (the documentation page is always written from the installed core).
+    The five files are written into a temporary folder there and replace their old
+    versions together at the end (:func:`stz_core.results.files_into`): an interrupted
+    or failed build leaves ``out_dir`` as it was.  ``core_dir`` is the core package to
+    vendor (default: the installed ``stz_core``); it exists so that tests can build from
+    a modified copy (the documentation page is always written from the installed core).
     """
+    from stz_core.results import files_into
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     core = Path(core_dir) if core_dir is not None else core_directory()
     digest = source_hash(core)
-    with tempfile.TemporaryDirectory(prefix="stzfmu_build_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="stzfmu_build_") as tmp, files_into(out) as new:
         stage = Path(tmp)
         native, no_native = native_layer(stage)
         results = []
@@ -348,21 +351,22 @@ def build(out_dir: Path | str = "dist", core_dir: Path | None = None) -> BuildRe
             package = f"{module}_code"
             (stage / module).mkdir()
             stage_package(stage / module, package, core, native=lib)
-            results.append(_build_one(stage / module, package, module, cls, fmu_name, out, summary, info))
+            results.append(_build_one(stage / module, package, module, cls, fmu_name, new, summary, info))
         digest3 = source_hash(core, FMU3_SIDE_MODULES, _STUB3)
         module3 = f"stzgouge3_{digest3}"
         (stage / module3).mkdir()
         stage_package(stage / module3, f"{module3}_code", core, FMU3_SIDE_MODULES, native=native)
-        gouge3 = _build_one(stage / module3, f"{module3}_code", module3, StzGouge3, "StzGouge3.fmu", out,
-                            documentation3.GOUGE3_SUMMARY, gouge3_variable_info(), fmi3=True)
+        results.append(_build_one(stage / module3, f"{module3}_code", module3, StzGouge3, "StzGouge3.fmu",
+                                  new, documentation3.GOUGE3_SUMMARY, gouge3_variable_info(), fmi3=True))
         loader_module3 = f"springblock3_{source_hash(core, LOADER3_SIDE_MODULES, _STUB3)}"
         (stage / loader_module3).mkdir()
         stage_package(stage / loader_module3, f"{loader_module3}_code", core, LOADER3_SIDE_MODULES)
-        loader3 = _build_one(stage / loader_module3, f"{loader_module3}_code", loader_module3,
-                             SpringBlockLoader3, "SpringBlockLoader3.fmu", out,
-                             documentation3.LOADER3_SUMMARY, loader3_variable_info(), fmi3=True)
-    gouge, loader = results
-    return BuildResult(gouge, loader, system_of(out, gouge, loader), digest, gouge3, loader3, no_native)
+        results.append(_build_one(stage / loader_module3, f"{loader_module3}_code", loader_module3,
+                                  SpringBlockLoader3, "SpringBlockLoader3.fmu", new,
+                                  documentation3.LOADER3_SUMMARY, loader3_variable_info(), fmi3=True))
+        results.append(system_of(new, results[0], results[1]))
+    gouge, loader, gouge3, loader3, ssp = (out / p.name for p in results)
+    return BuildResult(gouge, loader, ssp, digest, gouge3, loader3, no_native)
 
 
 def system_of(out_dir: Path, gouge: Path, loader: Path) -> Path:

@@ -584,7 +584,7 @@ def report_items(out_dir: Path) -> Iterator[Path]:
     old version by one rename; nothing else in ``out_dir`` is touched."""
     out_dir = check_output(out_dir, REPORT)
     with terminate_cleanly():
-        out_dir.mkdir(parents=True, exist_ok=True)
+        created = _make_folder(out_dir)
         tmp = Path(tempfile.mkdtemp(prefix=".report.", suffix=".partial", dir=out_dir))
         try:
             yield tmp
@@ -597,6 +597,49 @@ def report_items(out_dir: Path) -> Iterator[Path]:
                     replace_item(tmp / name, out_dir / name)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+            _remove_if_empty(created)
+
+
+def _make_folder(folder: Path) -> Path | None:
+    """Create ``folder`` (and its parents) if it is missing; the outermost folder created,
+    else None."""
+    missing = [p for p in (folder, *folder.parents) if not (p.exists() or p.is_symlink())]
+    folder.mkdir(parents=True, exist_ok=True)
+    return missing[-1] if missing else None
+
+
+def _remove_if_empty(created: Path | None) -> None:
+    """Remove the folders :func:`_make_folder` created if nothing was written into them
+    (an interrupted or failed command leaves no empty output folder behind)."""
+    if created is None:
+        return
+    for root, _dirs, _files in sorted(os.walk(created, topdown=False), key=lambda w: -len(w[0])):
+        try:
+            os.rmdir(root)  # only an empty folder: a file anywhere below keeps its folders
+        except OSError:
+            return
+
+
+@contextlib.contextmanager
+def files_into(out_dir: Path) -> Iterator[Path]:
+    """A temporary folder inside ``out_dir`` (created if missing) to write a set of files
+    into (e.g. ``stz fmu build``'s FMUs).  When the block ends normally each file replaces
+    its namesake in ``out_dir`` by a rename, all of them with SIGINT and SIGTERM held back;
+    when it does not (an error, Ctrl-C, SIGTERM) none does.  So ``out_dir`` holds the old
+    set or the new one, never a half-written file or a mix, and a folder the block created
+    is removed again if it stays empty."""
+    out_dir = _absolute(Path(out_dir))
+    with terminate_cleanly():
+        created = _make_folder(out_dir)
+        tmp = Path(tempfile.mkdtemp(prefix=".stz-files.", suffix=".partial", dir=out_dir))
+        try:
+            yield tmp
+            with _signals_held():
+                for f in sorted(tmp.iterdir()):
+                    os.replace(f, out_dir / f.name)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+            _remove_if_empty(created)
 
 
 def replace_item(src: Path, dst: Path) -> None:

@@ -241,14 +241,21 @@ def pack_one(spec: NativeFmu, out_dir: Path, stage: Path) -> Path:
 
 
 def build_native(out_dir: Path | str = "dist", fmi3: bool = True) -> NativeBuild:
-    """Build the native FMUs into ``out_dir`` (the FMI 3.0 pair too unless ``fmi3`` is False)."""
+    """Build the native FMUs into ``out_dir`` (the FMI 3.0 pair too unless ``fmi3`` is False),
+    all replacing their old versions together at the end (:func:`stz_core.results.files_into`)."""
+    from stz_core.results import files_into
+
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     find_compiler()
-    with tempfile.TemporaryDirectory(prefix="stz_native_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="stz_native_") as tmp, files_into(out) as new:
         stage = Path(tmp)
-        gouge = pack_one(GOUGE, out, stage)
-        loader = pack_one(LOADER, out, stage)
-        gouge3 = pack_one(GOUGE3, out, stage) if fmi3 else None
-        loader3 = pack_one(LOADER3, out, stage) if fmi3 else None
-    return NativeBuild(gouge, loader, gouge3, loader3, system_of(out, gouge, loader))
+        gouge = pack_one(GOUGE, new, stage)
+        loader = pack_one(LOADER, new, stage)
+        gouge3 = pack_one(GOUGE3, new, stage) if fmi3 else None
+        loader3 = pack_one(LOADER3, new, stage) if fmi3 else None
+        ssp = system_of(new, gouge, loader)
+
+    def final(p: Path | None) -> Path | None:
+        return None if p is None else out / p.name
+
+    return NativeBuild(final(gouge), final(loader), final(gouge3), final(loader3), final(ssp))

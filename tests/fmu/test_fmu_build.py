@@ -213,3 +213,58 @@ def test_a_second_instance_with_the_other_engine_after_the_first_was_freed(fmus,
     assert done.returncode == 0, done.stderr
     values = [float(line.split()[1]) for line in done.stdout.strip().splitlines()[-3:]]
     assert values[0] == values[2] and values[1] == pytest.approx(values[0], rel=1e-6)
+
+
+def test_an_interrupted_build_leaves_the_previous_fmus_as_they_were(tmp_path, monkeypatch):
+    """Ctrl-C at the last step of a build (the SSP, after every FMU is written): the output
+    folder keeps the previous build's files, byte for byte, and nothing else."""
+    import stz_fmu.build as fmu_build
+
+    out = tmp_path / "dist"
+    out.mkdir()
+    old = {"StzGouge.fmu": b"previous gouge", "SpringBlockLoader.fmu": b"previous loader"}
+    for name, data in old.items():
+        (out / name).write_bytes(data)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(fmu_build, "system_of", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        fmu_build.build(out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+
+
+def test_ctrl_c_during_stz_fmu_build_never_leaves_a_mix_or_a_partial_file(tmp_path):
+    """A real SIGINT to `stz fmu build` at several moments: the folder holds either the
+    previous files (interrupted) or the five new ones (finished), nothing half-written."""
+    import os
+    import signal
+    import time
+
+    bindir = Path(sys.executable).parent
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    names = {"StzGouge.fmu", "SpringBlockLoader.fmu", "StzGougeSpringBlock.ssp", "StzGouge3.fmu",
+             "SpringBlockLoader3.fmu"}
+    outcomes = set()
+    for delay in (0.5, 1.5, 3.0):
+        out = tmp_path / f"dist{delay}"
+        out.mkdir()
+        old = {name: f"previous {name}".encode() for name in names}
+        for name, data in old.items():
+            (out / name).write_bytes(data)
+        proc = subprocess.Popen([str(bindir / "stz"), "fmu", "build", "--out", str(out)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=300)[1]
+        now = {p.name: p.read_bytes() for p in out.iterdir()}
+        assert set(now) == names, (delay, sorted(now), err[-2000:])
+        if now == old:
+            outcomes.add("interrupted")
+            assert proc.returncode == 130, err[-2000:]
+        else:
+            outcomes.add("finished")
+            assert all(now[n] != old[n] for n in names), delay
+            assert all(zipfile.is_zipfile(out / n) for n in names)
+    assert "interrupted" in outcomes
