@@ -26,10 +26,11 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
-#: The package this file belongs to: ``stz_fmu`` in the repository, else an FMU's private package.
+#: Whether this is an FMU's vendored copy (``<package>.fmu.shared._core``, the core at
+#: ``<package>.stz_core``), not the repository's (``stz_fmu.shared._core``).
+VENDORED = __name__.count(".") == 3
+#: The package this file belongs to: an FMU's private package, or the repository's.
 _PACKAGE = __name__.split(".")[0]
-#: Whether this is an FMU's vendored copy.
-VENDORED = _PACKAGE != "stz_fmu"
 _CORE = f"{_PACKAGE}.stz_core" if VENDORED else "stz_core"
 
 # (imported by name, not by an import statement: the build refuses vendored code that

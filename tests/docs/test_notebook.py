@@ -49,3 +49,16 @@ def test_tutorial_notebook_executes_without_errors(tmp_path, monkeypatch):
     assert "peak stress" in text and "stress drops larger than" in text
     assert (work / "tutorial-out" / "r100" / "fields.nc").is_file()
     assert (work / "tutorial-out" / "dist" / "StzGouge.fmu").is_file()
+
+
+def test_the_tutorial_imports_the_installed_names_not_the_repository_folders():
+    """`fmu`, `service` and `reports` are folders of the repository, installed as `stz_fmu`,
+    `stz_service` and `stz_reports`: a notebook that imports the folder names works only
+    when started in a checkout."""
+    import re
+
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    generic = re.findall(r"^\s*(?:from|import)\s+(fmu|service|reports)\b", code, re.MULTILINE)
+    assert generic == []
+    assert "from stz_fmu.build import build" in code
