@@ -69,9 +69,9 @@ def attach(resources: str | None) -> None:
         path = getattr(module, "__path__", None)
         if (name == _PACKAGE or name.startswith(_PACKAGE + ".")) and isinstance(path, list):
             folder = os.path.join(base, *name.split(".")[1:])
-            if folder in path:
-                path.remove(folder)
-            path.insert(0, folder)
+            # the folders of freed instances are gone: dropped, so the list stays as long as
+            # the instances alive
+            path[:] = [folder, *(p for p in path if p != folder and os.path.isdir(p))]
     if _library is None:
         _load_library(os.path.join(base, "native"))
 

@@ -198,14 +198,19 @@ def test_a_host_with_another_stz_core_still_runs_the_fmus_own_code(fmus, tmp_pat
 
 def test_a_second_instance_with_the_other_engine_after_the_first_was_freed(fmus, tmp_path):
     """A host that frees an instance (its extracted folder deleted) and instantiates the FMU
-    again with the other engine: the vendored core must not import from the deleted folder."""
+    again with the other engine: the vendored core must not import from the deleted folder
+    (the scipy engine's modules are imported at the second instance only), and the package's
+    search path holds only the folders of live instances."""
     script = textwrap.dedent(f"""
-        import sys
+        import os, sys
         sys.path.insert(0, {str(Path(host.__file__).parents[1])!r})
         from stz_fmu.hosts import host
+        package = "stzgouge_{fmus.source_hash}_code"
         for engine in ("compiled", "scipy", "compiled"):
             s = host.load({str(fmus.gouge)!r}, engine, {{"n_cells": 12, "engine": engine}})
             s.fmu.doStep(0.0, 1e-4)
+            path = sys.modules[package + ".stz_core"].__path__
+            assert len(path) == 1 and path[0].startswith(str(s.unzip_dir)), (path, s.unzip_dir)
             print(engine, s.get_reals(["shear_stress"])[0])
             s.close()
     """)
