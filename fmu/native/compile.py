@@ -5,7 +5,8 @@ generates from the registries; :func:`stage_sources` writes both into one folder
 (the folder an FMU carries as ``sources/``) and :func:`compile_library` builds a
 shared library from it.  The flags make the arithmetic reproducible: C99, no
 contraction of a multiplication and an addition into one rounding
-(``-ffp-contract=off``), no flags for a particular processor.
+(``-ffp-contract=off``), no flags for a particular processor, and no flag that lets
+the optimizer reassociate floating-point operations (``-O3`` does not).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from .codegen import registry_sources
 SRC = Path(__file__).resolve().parent / "src"
 
 #: Compiler flags of every native build (bit-reproducible arithmetic).
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
+CFLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
           "-Wno-unused-parameter")
 
 #: The layer's numerics, shared by every native build that steps the layer.
