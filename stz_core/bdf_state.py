@@ -31,6 +31,21 @@ N_I = 11
 # status values (NOT_FINITE: the right-hand side at the start, and so the first step, is not finite)
 RUNNING, FINISHED, TOO_SMALL_STEP, NOT_FINITE = 0, 1, -1, -2
 
+#: Wall time a slice of compiled steps aims at, s: the steps return to Python after every
+#: slice, so that signals, progress callbacks and time limits act within a fraction of a second.
+SLICE = 0.05
+#: Steps of the first slice, and the largest slice.
+FIRST_CHUNK = 16
+MAX_CHUNK = 1 << 16
+
+
+def next_chunk(chunk: int, elapsed: float, taken: int) -> int:
+    """The steps of the next slice, sized from the last one (``taken`` steps in ``elapsed``
+    seconds) to take about :data:`SLICE` seconds."""
+    per = elapsed / max(taken, 1)
+    return int(min(MAX_CHUNK, max(1, SLICE / per if per > 0.0 else 2 * chunk)))
+
+
 #: The arrays of a history besides ``target`` (the stepper's time target).
 ARRAYS = ("D", "fs", "iv", "jac", "lu", "ipiv")
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from . import bdf, bdf_state, kernels
 from . import model as mdl
+from .bdf_state import FIRST_CHUNK, SLICE, next_chunk  # noqa: F401  (SLICE: named in the docstring)
 from .integrators import (
     MAX_STEPS,
     LinearInputs,
@@ -29,12 +30,6 @@ from .integrators import (
     StepBudgetError,
     WorkCounters,
 )
-
-#: Wall time a chunk of compiled steps aims at, s.
-SLICE = 0.05
-#: Steps of the first chunk, and the largest chunk.
-FIRST_CHUNK = 16
-MAX_CHUNK = 1 << 16
 
 _ALPHA = np.ascontiguousarray(bdf.ALPHA)
 _GAMMA = np.ascontiguousarray(bdf.GAMMA)
@@ -187,8 +182,7 @@ class CompiledIntegrator:
             if record and taken:
                 blocks.append(rec[:, :taken].copy())
             if self.chunk is None:  # the next chunk sized to take about SLICE seconds
-                per = elapsed / max(taken, 1)
-                chunk = int(min(MAX_CHUNK, max(1, SLICE / per if per > 0.0 else 2 * chunk)))
+                chunk = next_chunk(chunk, elapsed, taken)
             if on_step is not None and iv[bdf.I_STATUS] == bdf.RUNNING:
                 on_step(float(fs[bdf.F_T]))
         counters = WorkCounters(int(iv[bdf.I_NFEV] - before[0]), int(iv[bdf.I_NJEV] - before[1]),

@@ -18,16 +18,13 @@ from typing import Any
 import numpy as np
 
 from ..shared.c_layer import OUTPUT_NAMES, CLayer, LayerLibrary, param_vector
+from ..shared.c_layer import as_pointer as _ptr
 from .compile import layer_library
 
 __all__ = ["OUTPUT_NAMES", "CLayer", "NativeIntegrator", "NativeLib", "param_vector"]
 
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_long)
-
-
-def _ptr(a: np.ndarray) -> Any:
-    return a.ctypes.data_as(_L if a.dtype == np.int64 else _D)
 
 
 class NativeLib:

@@ -84,7 +84,8 @@ def _load_library(native: str) -> None:
         with open(os.path.join(native, "platform.txt")) as f:
             built_for = f.read().strip()
     except OSError:
-        _why_not = "this FMU carries no native layer library (it was built without a C compiler)"
+        _why_not = ("this FMU carries no native layer library "
+                    "(built without a C compiler, or copied without it)")
         return
     here = f"{platform.system()}-{platform.machine()}"
     if built_for != here:

@@ -14,12 +14,16 @@ and the numba engine otherwise.
 
 Inputs and step sizes are checked here as :meth:`GougeLayer.advance` checks them (the
 same messages); a failed solve raises the core's :class:`SolverError` with the
-parameters that differ from the defaults, as the core's does.
+parameters that differ from the defaults, as the core's does.  A step is integrated in
+slices of about 0.05 s of C steps, as the numba engine's (:func:`stz_core.bdf_state.next_chunk`),
+so that a host's Ctrl-C or SIGTERM acts within a fraction of a second; an interrupted step
+leaves the state as it was.
 """
 
 from __future__ import annotations
 
 import ctypes
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -36,6 +40,8 @@ OUTPUT_NAMES = ("shear_stress", "slip", "localization_fraction", "mu", "band_wid
                 "mean_plastic_strain_rate", "strain")
 
 _MESSAGE = 512
+#: Results of the C stepper's calls (stz_layer.h): done, bad input, solver error, not done yet.
+_OK, _BAD_INPUT, _SOLVER_ERROR, _RUNNING = 0, 1, 2, 3
 _D = ctypes.POINTER(ctypes.c_double)
 _L = ctypes.POINTER(ctypes.c_long)
 
@@ -48,8 +54,14 @@ class _ParamName(ctypes.Structure):
     _fields_ = [("name", ctypes.c_char_p)]  # the first field of stz_param (stz_params.h)
 
 
-def _ptr(a: np.ndarray) -> Any:
+def as_pointer(a: np.ndarray) -> Any:
+    """A ctypes pointer to the data of ``a``: ``double *`` for float64, else ``long *``."""
     return a.ctypes.data_as(_D if a.dtype == np.float64 else _L)
+
+
+def _dtype(key: str) -> Any:
+    """The type of a history array in C (``long`` for the integer ones)."""
+    return LONG if key in ("iv", "ipiv") else np.float64
 
 
 def param_vector(params: Mapping[str, Any]) -> np.ndarray:
@@ -79,6 +91,11 @@ class LayerLibrary:
         lib.stzx_layer_free.argtypes = [p]
         lib.stzx_layer_advance.argtypes = [p, d, d, d, ctypes.c_char_p, ctypes.c_size_t]
         lib.stzx_layer_advance.restype = i
+        lib.stzx_layer_begin.argtypes = [p, d, d, d, ctypes.c_char_p, ctypes.c_size_t]
+        lib.stzx_layer_begin.restype = i
+        lib.stzx_layer_run.argtypes = [p, ctypes.c_long, ctypes.c_char_p, ctypes.c_size_t]
+        lib.stzx_layer_run.restype = i
+        lib.stzx_layer_commit.argtypes = [p]
         lib.stzx_layer_read.argtypes = [p, _D, _D, _D, _L, _D]
         lib.stzx_layer_history.argtypes = [p, _D, _D, _L, _D, _D, _L, _D]
         lib.stzx_layer_history.restype = i
@@ -102,13 +119,13 @@ class CLayer:
         self.n = n = int(params["n_cells"])
         self.grid = _core.grid.Grid(float(params["thickness"]), n)
         self._rtol, self._atol = float(params["rtol"]), float(params["atol"])
-        self._h = self._f.stzx_layer_new(_ptr(param_vector(params)))
+        self._h = self._f.stzx_layer_new(as_pointer(param_vector(params)))
         if not self._h:
             raise MemoryError("the native layer could not be allocated")
         self._msg = ctypes.create_string_buffer(_MESSAGE)
         self._tn, self._x, self._out = np.empty(2), np.empty(n + 3), np.empty(len(OUTPUT_NAMES))
         self._counters, self._gpl = np.zeros(4, dtype=LONG), np.empty(n)
-        self._read_args = [_ptr(a) for a in (self._tn, self._x, self._out, self._counters, self._gpl)]
+        self._read_args = [as_pointer(a) for a in (self._tn, self._x, self._out, self._counters, self._gpl)]
         #: The last inputs that passed validation (advance skips checking them again).
         self._validated: tuple[float, float] | None = None
         #: The inputs last held (strain_rate, rho): those of the state.
@@ -132,12 +149,22 @@ class CLayer:
         else:
             g, r = layer.check_input("strain_rate", strain_rate), layer.check_input("rho", rho)
             self._validated = (g, r)
-        status = self._f.stzx_layer_advance(self._h, float(dt), g, r, self._msg, _MESSAGE)
+        f, bs = self._f, _core.bdf_state
+        status = f.stzx_layer_begin(self._h, float(dt), g, r, self._msg, _MESSAGE)
+        chunk = bs.FIRST_CHUNK
+        while status == _OK:  # in slices of steps, as the numba engine: signals act between them
+            start = time.perf_counter()
+            status = f.stzx_layer_run(self._h, chunk, self._msg, _MESSAGE)
+            if status != _RUNNING:
+                break
+            status = _OK
+            chunk = bs.next_chunk(chunk, time.perf_counter() - start, chunk)
         if status:
             text = self._msg.value.decode(errors="replace")
-            if status == 1:  # (the inputs passed the same checks above)
+            if status == _BAD_INPUT:  # (the inputs passed the same checks above)
                 raise _core.registry.ParameterError(text)
             raise layer.SolverError(f"{text} ({_core.integrators.describe(self.params)})")
+        f.stzx_layer_commit(self._h)
         self._held = (g, r)
         return self.outputs()
 
@@ -168,11 +195,9 @@ class CLayer:
         in the compiled engine's layout when the next advance would continue it)."""
         self._read()
         bs = _core.bdf_state
-        h = {k: np.empty(s, dtype=LONG if k in ("iv", "ipiv") else float)
-             for k, s in bs.history_shapes(self.n).items()}
-        continues = self._f.stzx_layer_history(self._h, *(_ptr(h[k]) for k in (*bs.ARRAYS, "target")))
-        history = {k: (v.astype(np.int64) if v.dtype != float else v) for k, v in h.items()} \
-            if continues else None
+        h = {k: np.empty(s, dtype=_dtype(k)) for k, s in bs.history_shapes(self.n).items()}
+        continues = self._f.stzx_layer_history(self._h, *(as_pointer(h[k]) for k in (*bs.ARRAYS, "target")))
+        history = h if continues else None
         t, next_step = float(self._tn[0]), float(self._tn[1])
         return _core.layer.LayerState(t, self._x.copy(), next_step or None, *self._held, history)
 
@@ -187,12 +212,11 @@ class CLayer:
         bs = _core.bdf_state
         ok = h is not None and bs.plausible_history(h, self.n, self._rtol, self._atol, g, r)
         if ok:  # (copies in the C layout)
-            arrays = [np.ascontiguousarray(h[k], dtype=LONG if k in ("iv", "ipiv") else float)
-                      for k in bs.ARRAYS]
-            pointers = [_ptr(a) for a in arrays]
+            arrays = [np.ascontiguousarray(h[k], dtype=_dtype(k)) for k in bs.ARRAYS]
+            pointers = [as_pointer(a) for a in arrays]
             target = float(np.asarray(h["target"], dtype=float)[0])
         else:
             pointers, target = [None] * len(bs.ARRAYS), 0.0
-        self._f.stzx_layer_install(self._h, float(state.time), float(state.next_step or 0.0), _ptr(x), g, r,
-                                   int(ok), *pointers, target)
+        self._f.stzx_layer_install(self._h, float(state.time), float(state.next_step or 0.0), as_pointer(x),
+                                   g, r, int(ok), *pointers, target)
         self._held = (g, r)

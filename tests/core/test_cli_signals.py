@@ -39,19 +39,27 @@ def test_head_of_params_gets_no_traceback(tmp_path):
     assert len(proc.stdout.splitlines()) == 1
 
 
-def test_ctrl_c_during_a_sweep_prints_one_line_and_no_worker_traceback(tmp_path):
-    """SIGINT to the whole process group, as Ctrl-C in a terminal sends it."""
-    out = tmp_path / "OUT"
+def _sweep_started(cwd: Path) -> subprocess.Popen:
+    """A sweep of 8 points on 2 workers in its own session, once its first progress line is out."""
     grid = ["--grid", "B=0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "stz_core.cli", "sweep", "r100-frictional-unvibrated", *grid,
-         "--workers", "2", "--set", "n_cells=30", "--set", "strain_end=0.5", "--out", str(out)],
-        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=tmp_path, env=ENV,
+         "--workers", "2", "--set", "n_cells=30", "--set", "strain_end=0.5", "--out", str(cwd / "OUT")],
+        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=cwd, env=ENV,
         start_new_session=True,
     )
+    line = proc.stderr.readline()
+    if "points done" not in line:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        raise AssertionError(f"the sweep printed no progress line: {line!r}")
+    return proc
+
+
+def test_ctrl_c_during_a_sweep_prints_one_line_and_no_worker_traceback(tmp_path):
+    """SIGINT to the whole process group, as Ctrl-C in a terminal sends it."""
+    proc = _sweep_started(tmp_path)
     try:
-        line = proc.stderr.readline()
-        assert "points done" in line, line
         os.killpg(proc.pid, signal.SIGINT)
         rest = proc.communicate(timeout=60)[1]
     finally:
@@ -67,17 +75,8 @@ def test_ctrl_c_during_a_sweep_prints_one_line_and_no_worker_traceback(tmp_path)
 def test_sigterm_to_a_sweep_ends_its_workers_too(tmp_path):
     """`kill PID` of a sweep: its pool's workers (forked with the CLI's SIGTERM
     handler) are ended, not left computing or waiting after the command exits."""
-    out = tmp_path / "OUT"
-    grid = ["--grid", "B=0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "stz_core.cli", "sweep", "r100-frictional-unvibrated", *grid,
-         "--workers", "2", "--set", "n_cells=30", "--set", "strain_end=0.5", "--out", str(out)],
-        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=tmp_path, env=ENV,
-        start_new_session=True,
-    )
+    proc = _sweep_started(tmp_path)
     try:
-        line = proc.stderr.readline()
-        assert "points done" in line, line
         proc.send_signal(signal.SIGTERM)
         rest = proc.communicate(timeout=60)[1]
         gone = False

@@ -111,12 +111,12 @@ def test_a_state_of_another_grid_is_refused_and_the_layer_kept(lib):
     assert np.array_equal(c.get_state().x, before.x)
 
 
-def test_a_solver_failure_has_the_cores_message_and_leaves_the_state():
+def test_a_solver_failure_has_the_cores_message_and_leaves_the_state(lib):
     """A real failure (the step budget spent: R0 = 1e6, eps0 = 100) in both implementations:
     the same message (the parameters that differ named), the state unchanged, and the next
     step equal to the core's."""
     p = resolve(overrides={"n_cells": 30, "R0": 1e6, "eps0": 100.0})
-    c, numba = c_layer.CLayer(_library(), p), GougeLayer(p, resolved=True)
+    c, numba = lib.layer(p), GougeLayer(p, resolved=True)
     c.advance(1e-6, 100.0, 0.0)
     numba.advance(1e-6, 100.0, 0.0)
     before = c.get_state()
@@ -131,17 +131,42 @@ def test_a_solver_failure_has_the_cores_message_and_leaves_the_state():
     assert _same(c.advance(1e-6, 100.0, 0.0), numba.advance(1e-6, 100.0, 0.0))
 
 
-_LIB: dict[str, c_layer.LayerLibrary] = {}
+def test_a_signal_interrupts_a_long_c_step_within_a_slice_and_leaves_the_state(lib):
+    """A step that runs until its budget is spent (R0 = 1e6, eps0 = 100: 0.7 s here) is
+    integrated in slices of about 0.05 s, so a signal's handler (here SIGALRM raising
+    KeyboardInterrupt, as Ctrl-C does in a Python host) acts long before the step would
+    end; the state is as before, and the next step restarts from it as the core does."""
+    import signal
+    import time
 
+    p = resolve(overrides={"n_cells": 30, "R0": 1e6, "eps0": 100.0})
+    c, numba = lib.layer(p), GougeLayer(p, resolved=True)
+    c.advance(1e-6, 100.0, 0.0)
+    numba.advance(1e-6, 100.0, 0.0)
+    start = time.perf_counter()
+    with pytest.raises(SolverError):
+        lib.layer(p).advance(1e-3, 100.0, 0.0)
+    whole = time.perf_counter() - start
+    before = c.get_state()
 
-def _library() -> c_layer.LayerLibrary:
-    if "lib" not in _LIB:
-        import tempfile
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
 
-        from stz_fmu.native.compile import layer_library
-
-        _LIB["lib"] = c_layer.LayerLibrary(layer_library(Path(tempfile.mkdtemp(prefix="c_layer_"))))
-    return _LIB["lib"]
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        start = time.perf_counter()
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
+        with pytest.raises(KeyboardInterrupt):
+            c.advance(1e-3, 100.0, 0.0)
+        interrupted = time.perf_counter() - start
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    assert interrupted < 0.5 * whole, (interrupted, whole)
+    after = c.get_state()
+    assert np.array_equal(after.x, before.x) and after.time == before.time and after.history is None
+    numba.set_state(LayerState(before.time, before.x, before.next_step, before.strain_rate, before.rho))
+    assert _same(c.advance(1e-6, 100.0, 0.0), numba.advance(1e-6, 100.0, 0.0))
 
 
 def test_the_c_layer_runs_only_the_compiled_engine(lib):
@@ -197,7 +222,7 @@ HOST = textwrap.dedent("""
             state = s.fmu.deserializeFMUState(data) if v3 else s.fmu.deSerializeFMUstate(data)
             s.fmu.setFMUState(state) if v3 else s.fmu.setFMUstate(state)
         s.fmu.doStep(t, dt)
-        t = 0.0 + (k + 1) * dt
+        t = (k + 1) * dt
         rows.append(get(names))
     engine = [m for m in s.messages() if "engine = compiled" in m]
     s.close()

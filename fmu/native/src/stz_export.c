@@ -69,6 +69,16 @@ EXPORT int stzx_layer_advance(stz_layer *L, double dt, double sr, double rho, ch
     return stz_layer_advance(L, dt, sr, rho, msg, len);
 }
 
+EXPORT int stzx_layer_begin(stz_layer *L, double dt, double sr, double rho, char *msg, size_t len) {
+    return stz_layer_begin(L, dt, sr, rho, msg, len);
+}
+
+EXPORT int stzx_layer_run(stz_layer *L, long max_steps, char *msg, size_t len) {
+    return stz_layer_run(L, max_steps, msg, len);
+}
+
+EXPORT void stzx_layer_commit(stz_layer *L) { stz_layer_commit(L); }
+
 /* time, next step, the state vector (n + 3), the outputs (STZ_N_OUT) and the counters (4) */
 EXPORT void stzx_layer_read(const stz_layer *L, double *time_next, double *x, double *out, long *counters,
                             double *gpl) {
@@ -112,6 +122,7 @@ EXPORT void stzx_layer_install(stz_layer *L, double time, double next_step, cons
     memcpy(L->x, x, sizeof(double) * (L->n + 3));
     L->strain_rate = L->held_strain_rate = strain_rate;
     L->rho = L->held_rho = rho;
+    L->pending = 0; /* an advance begun and not committed is dropped */
     L->continues = history != 0;
     if (L->continues) {
         memcpy(b->D, D, sizeof(double) * STZ_BDF_ROWS * b->n3);

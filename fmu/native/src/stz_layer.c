@@ -1,4 +1,5 @@
 /* The native layer's stepper; see stz_layer.h. */
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -133,69 +134,37 @@ static int check_input(int index, double value, char *msg, size_t len) {
     return -1;
 }
 
-/* CompiledIntegrator._ahead: step (unless already past it) to the stepper's target time and
- * put the state there, by dense output, into L->x_new; before holds the work counters
- * (nfev, njev, nlu, nsteps) at the start of this integration. */
-static int ahead(stz_layer *L, long budget, const long before[4], char *msg, size_t len) {
+/* CompiledIntegrator._ahead, the set-up: step (unless already past it) to the stepper's target
+ * time, or put the state there by dense output into L->x_new at once. */
+static void ahead_begin(stz_layer *L) {
     stz_bdf *b = &L->bdf;
-    int n3 = L->n + 3, i;
-    double target = L->target, *y = b->tmp; /* init's scratch, free after it */
-    if (b->fs[STZ_F_T] < target) {
+    if (b->fs[STZ_F_T] < L->target) {
         if (b->iv[STZ_I_STATUS] != STZ_BDF_NOT_FINITE) b->iv[STZ_I_STATUS] = STZ_BDF_RUNNING;
         b->iv[STZ_I_KEVAL] = 0;
-        memcpy(y, b->D, sizeof(double) * n3);
-        while (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) {
-            long done = b->iv[STZ_I_NSTEPS] - before[3];
-            if (done >= budget) {
-                snprintf(msg, len, "integration stopped: the step budget of %ld steps is spent at t = %.6g s "
-                                   "of %.6g s (step size %.3g s)", budget, b->fs[STZ_F_T], target,
-                         b->fs[STZ_F_H]);
-                return STZ_SOLVER_ERROR;
-            }
-            stz_bdf_steps(b, L->c, &target, 1, L->x_new, budget - done, y);
-        }
-        for (i = 0; i < 4; i++) L->counters[i] += b->iv[STZ_I_NFEV + i] - before[i];
-        if (b->iv[STZ_I_STATUS] == STZ_BDF_NOT_FINITE) {
-            snprintf(msg, len, "integrator failed at t = %.6g s: the right-hand side is not finite",
-                     b->fs[STZ_F_T]);
-            return STZ_SOLVER_ERROR;
-        }
-        if (b->iv[STZ_I_STATUS] == STZ_BDF_TOO_SMALL_STEP) {
-            snprintf(msg, len, "integrator failed at t = %.6g s: Required step size is less than spacing "
-                               "between numbers.", b->fs[STZ_F_T]);
-            return STZ_SOLVER_ERROR;
-        }
-        for (i = 0; i < n3; i++)
-            if (!isfinite(y[i])) {
-                snprintf(msg, len, "integrator produced a non-finite state at t = %.6g s", target);
-                return STZ_SOLVER_ERROR;
-            }
-        if (b->iv[STZ_I_KEVAL] < 1) memcpy(L->x_new, y, sizeof(double) * n3);
-        return STZ_OK;
+        memcpy(b->tmp, b->D, sizeof(double) * (L->n + 3)); /* y: init's scratch, free after it */
+        L->stepping = 1;
+    } else {
+        stz_bdf_dense(b, L->target, L->x_new); /* already stepped past the target */
+        L->stepping = 0;
     }
-    stz_bdf_dense(b, target, L->x_new); /* already stepped past the target: dense output alone */
-    return STZ_OK;
 }
 
-int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len) {
-    static const long zero[4] = {0, 0, 0, 0};
-    long before[4], budget;
-    int continues = L->continues, status;
+int stz_layer_begin(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len) {
+    int continues = L->continues, i;
     stz_bdf *b = &L->bdf;
+    L->pending = 0;
     if (!(isfinite(dt) && dt > 0.0)) {
         snprintf(msg, len, "step size dt = %.17g must be a positive finite number", dt);
         return STZ_BAD_INPUT;
     }
     if (check_input(STZP_strain_rate, strain_rate, msg, len) || check_input(STZP_rho, rho, msg, len))
         return STZ_BAD_INPUT;
-    budget = step_budget(fabs(strain_rate) * dt);
+    L->budget = step_budget(fabs(strain_rate) * dt);
     L->continues = 0;
     if (continues && strain_rate == L->held_strain_rate && rho == L->held_rho) {
         /* CompiledIntegrator.resume: the same steps on, to the next point */
-        int i;
-        for (i = 0; i < 4; i++) before[i] = b->iv[STZ_I_NFEV + i];
+        for (i = 0; i < 4; i++) L->before[i] = b->iv[STZ_I_NFEV + i];
         L->target = L->target + dt;
-        status = ahead(L, budget, before, msg, len);
     } else {
         /* CompiledIntegrator.stepper: afresh from the state, time 0, no end time */
         double inputs[5] = {strain_rate, 0.0, 0.0, rho, 0.0};
@@ -203,17 +172,83 @@ int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, c
         stz_bdf_init(b, L->x, 0.0, INFINITY, first, L->rtol, L->atol, inputs, L->c);
         b->iv[STZ_I_EVAL_STOP] = 1;
         L->target = dt;
-        status = ahead(L, budget, zero, msg, len);
+        for (i = 0; i < 4; i++) L->before[i] = 0;
     }
-    if (status != STZ_OK) return status; /* the state unchanged; the next advance starts afresh */
+    L->pend_dt = dt;
+    L->pend_strain_rate = strain_rate;
+    L->pend_rho = rho;
+    ahead_begin(L);
+    L->pending = 1;
+    return STZ_OK;
+}
+
+/* CompiledIntegrator._ahead, the steps and their checks (the state at the target into L->x_new). */
+int stz_layer_run(stz_layer *L, long max_steps, char *msg, size_t len) {
+    stz_bdf *b = &L->bdf;
+    int n3 = L->n + 3, i;
+    double target = L->target, *y = b->tmp;
+    long taken = 0;
+    if (!L->pending) {
+        snprintf(msg, len, "no advance has begun");
+        return STZ_BAD_INPUT;
+    }
+    if (!L->stepping) return STZ_OK;
+    while (b->iv[STZ_I_STATUS] == STZ_BDF_RUNNING) {
+        long done = b->iv[STZ_I_NSTEPS] - L->before[3], n = L->budget - done;
+        if (done >= L->budget) {
+            snprintf(msg, len, "integration stopped: the step budget of %ld steps is spent at t = %.6g s "
+                               "of %.6g s (step size %.3g s)", L->budget, b->fs[STZ_F_T], target,
+                     b->fs[STZ_F_H]);
+            L->pending = 0;
+            return STZ_SOLVER_ERROR;
+        }
+        if (taken >= max_steps) return STZ_RUNNING;
+        if (n > max_steps - taken) n = max_steps - taken;
+        taken += stz_bdf_steps(b, L->c, &target, 1, L->x_new, n, y);
+    }
+    L->stepping = 0;
+    for (i = 0; i < 4; i++) L->counters[i] += b->iv[STZ_I_NFEV + i] - L->before[i];
+    if (b->iv[STZ_I_STATUS] == STZ_BDF_NOT_FINITE) {
+        snprintf(msg, len, "integrator failed at t = %.6g s: the right-hand side is not finite",
+                 b->fs[STZ_F_T]);
+        L->pending = 0;
+        return STZ_SOLVER_ERROR;
+    }
+    if (b->iv[STZ_I_STATUS] == STZ_BDF_TOO_SMALL_STEP) {
+        snprintf(msg, len, "integrator failed at t = %.6g s: Required step size is less than spacing "
+                           "between numbers.", b->fs[STZ_F_T]);
+        L->pending = 0;
+        return STZ_SOLVER_ERROR;
+    }
+    for (i = 0; i < n3; i++)
+        if (!isfinite(y[i])) {
+            snprintf(msg, len, "integrator produced a non-finite state at t = %.6g s", target);
+            L->pending = 0;
+            return STZ_SOLVER_ERROR;
+        }
+    if (b->iv[STZ_I_KEVAL] < 1) memcpy(L->x_new, y, sizeof(double) * n3);
+    return STZ_OK;
+}
+
+void stz_layer_commit(stz_layer *L) {
+    stz_bdf *b = &L->bdf;
+    if (!L->pending || L->stepping) return; /* nothing begun, or the target not reached */
+    L->pending = 0;
     L->continues = 1;
-    L->held_strain_rate = strain_rate;
-    L->held_rho = rho;
+    L->held_strain_rate = L->pend_strain_rate;
+    L->held_rho = L->pend_rho;
     memcpy(L->x, L->x_new, sizeof(double) * (L->n + 3));
     L->next_step = b->fs[STZ_F_H];
-    L->time += dt;
-    L->strain_rate = strain_rate;
-    L->rho = rho;
+    L->time += L->pend_dt;
+    L->strain_rate = L->pend_strain_rate;
+    L->rho = L->pend_rho;
     stz_layer_update_outputs(L);
+}
+
+int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len) {
+    int status = stz_layer_begin(L, dt, strain_rate, rho, msg, len);
+    if (status == STZ_OK) status = stz_layer_run(L, LONG_MAX, msg, len);
+    if (status != STZ_OK) return status; /* the state unchanged; the next advance starts afresh */
+    stz_layer_commit(L);
     return STZ_OK;
 }

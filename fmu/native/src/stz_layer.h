@@ -19,6 +19,8 @@ enum { STZ_O_SHEAR_STRESS, STZ_O_SLIP, STZ_O_LOCALIZATION_FRACTION, STZ_O_MU, ST
 #define STZ_OK 0
 #define STZ_BAD_INPUT 1
 #define STZ_SOLVER_ERROR 2
+/* stz_layer_run: the target is not reached yet; call it again */
+#define STZ_RUNNING 3
 
 typedef struct {
     int n;                    /* cells */
@@ -40,6 +42,11 @@ typedef struct {
      * the stepper's time target; the next advance under the same inputs continues it */
     int continues;
     double held_strain_rate, held_rho, target;
+    /* an advance begun (stz_layer_begin) and not yet committed: its inputs, its step budget, the
+     * work counters at its start, and whether it steps (else the target is within the last step) */
+    int pending, stepping;
+    double pend_dt, pend_strain_rate, pend_rho;
+    long budget, before[4];
     stz_bdf bdf;
     double *x_new;      /* n + 3 scratch */
     double *w;          /* 4 n scratch */
@@ -56,6 +63,16 @@ void stz_layer_free(stz_layer *L);
 /* Advance by dt with (strain_rate, rho) held (GougeLayer.advance): STZ_OK, or
  * STZ_BAD_INPUT / STZ_SOLVER_ERROR with the message in msg and the state unchanged. */
 int stz_layer_advance(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len);
+
+/* The same advance in three calls, so that a caller can take control between slices of
+ * integrator steps (a Python host's signal handlers, a time limit): begin checks the inputs and
+ * starts the integration (STZ_OK or STZ_BAD_INPUT), run takes up to max_steps steps
+ * (STZ_RUNNING: call again; STZ_OK: the target is reached; STZ_SOLVER_ERROR), commit installs
+ * the state at the target.  An advance begun and never committed leaves the state as it was
+ * (the next advance starts afresh from it, as after a solver error). */
+int stz_layer_begin(stz_layer *L, double dt, double strain_rate, double rho, char *msg, size_t len);
+int stz_layer_run(stz_layer *L, long max_steps, char *msg, size_t len);
+void stz_layer_commit(stz_layer *L);
 
 /* Recompute the outputs of the current state (after a state was installed). */
 void stz_layer_update_outputs(stz_layer *L);
