@@ -127,19 +127,18 @@ def build_report(
     out_dir = Path(out_dir)
     results.check_output(out_dir, results.REPORT)
 
-    def progress(k: int, n: int) -> None:
+    def progress(k: int, n: int, what: str = "runs") -> None:
         if k == n or k % 10 == 0:
-            log(f"runs {k}/{n}")
+            log(f"{what} {k}/{n}")
 
     evidence = gather(list(presets), res, workers=workers, on_done=progress)
-    verdicts: dict[str, list[claims.Verdict]] = {}
-
-    def judge() -> None:  # in this process, while the pool draws the figures
-        verdicts.update({p: claims.evaluate(evidence[p]) for p in presets})
+    # the perturbed runs that the passing claims read, on the pool, then the verdicts
+    verdicts = claims.judge({p: evidence[p] for p in presets}, workers,
+                            on_done=lambda k, n: progress(k, n, "perturbed runs"))
 
     with results.report_items(out_dir) as tmp:
         fig_dir = tmp / "figures"
-        infos = figures.write_presets({p: evidence[p] for p in presets}, fig_dir, workers, meanwhile=judge)
+        infos = figures.write_presets({p: evidence[p] for p in presets}, fig_dir, workers)
         log(f"figures of {', '.join(presets)} written")
         passed = {p: sum(1 for v in verdicts[p] if v.passed) for p in presets}
         cosim_state = ("the co-simulation is not part of a --quick report" if res.name == "quick"

@@ -28,12 +28,12 @@ from stz_core.steady import CASES
 from . import checks, claims_page, verdicts
 from . import criteria as cr
 from .reads import REF_IV, Measure, episode, fig3_runs
-from .runs import FIG3, STEADY_RATES, Evidence
+from .runs import DEFAULT_WORKERS, FIG3, STEADY_RATES, Evidence, MissingRunsError, fill_perturbed
 from .verdicts import FAIL, INDETERMINATE, NA, PASS, UNCONVERGED, UNDER_RESOLVED, Verdict, is_dynamic
 from .wording import render
 
 __all__ = ["CLAIMS", "FAIL", "INDETERMINATE", "NA", "PASS", "UNCONVERGED", "UNDER_RESOLVED", "Claim", "Param",
-           "Verdict", "evaluate", "is_dynamic", "markdown"]
+           "Verdict", "evaluate", "is_dynamic", "judge", "markdown"]
 
 
 @dataclass(frozen=True)
@@ -110,8 +110,28 @@ def claim(key: str, section: str, statement: str, template: str,
 
 
 def evaluate(ev: Evidence) -> list[Verdict]:
-    """Every claim's verdict for one preset's evidence (:func:`stz_reports.verdicts.evaluate`)."""
+    """Every claim's verdict for one preset's evidence (:func:`stz_reports.verdicts.evaluate`),
+    whose perturbed runs, if any, are all there (else :class:`stz_reports.runs.MissingRunsError`:
+    :func:`judge` computes them)."""
     return verdicts.evaluate(CLAIMS, ev)
+
+
+def judge(evidence: Mapping[str, Evidence], workers: int = DEFAULT_WORKERS,
+          on_done: Callable[[int, int], None] | None = None) -> dict[str, list[Verdict]]:
+    """Every claim's verdict for each preset's evidence, computing on one pool the
+    perturbed runs that the passing claims read (:func:`stz_reports.runs.fill_perturbed`)
+    until none is missing."""
+    while True:
+        out: dict[str, list[Verdict]] = {}
+        for label, ev in evidence.items():
+            try:
+                out[label] = evaluate(ev)
+            except MissingRunsError:
+                continue
+        if len(out) == len(evidence):
+            return out
+        if not fill_perturbed(list(evidence.values()), workers, on_done):
+            raise RuntimeError("a verdict asks for perturbed runs that were not recorded as missing")
 
 
 def markdown(table: Mapping[str, Sequence[Verdict]], header: str = "") -> str:

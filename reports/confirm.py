@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         first = label == variants(args.preset)[0][0]
         ev = gather([], res, workers=args.workers, extra=extra, on_done=progress, convergence=False,
                     perturb=first)[label]
-        verdicts[label] = claims.evaluate(ev)
+        verdicts[label] = claims.judge({label: ev}, args.workers)[label]
         events[label] = {name: ev.runs[name].diagnostics.stick_slip_events for name in EVENT_RUNS}
     text = markdown(args.preset, verdicts, events, time.perf_counter() - t0)
     results.write_text(args.out, text)

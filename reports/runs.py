@@ -224,9 +224,12 @@ def gather(
     ``extra`` maps a label to ``{"preset": name, "overrides": {...}}`` for
     variants that are not preset files (the calibration's sensitivity study);
     ``convergence=False`` skips the grid-convergence and tolerance runs;
-    ``perturb`` (default: as ``convergence``) adds the 21 runs again for each
+    ``perturb`` (default: as ``convergence``) adds an evidence for each
     rounding-size perturbation of :data:`stz_reports.criteria.PERTURBATIONS` that
-    changes an input (a rigid machine's k = 0 is not perturbed).
+    changes an input (a rigid machine's k = 0 is not perturbed), whose runs are
+    computed on demand (:class:`PerturbedRuns`, :func:`fill_perturbed`): only a
+    PASS can become INDETERMINATE, so only the runs that passing claims read are
+    needed (:func:`stz_reports.claims.judge`).
     """
     if perturb is None:
         perturb = convergence
@@ -262,14 +265,6 @@ def gather(
             if not checked:
                 jobs.append((name, preset, {**variant_values(name, over), **base, "rtol": TIGHT_RTOL}))
                 keys.append((label, name, "rtol"))
-    perturbed: dict[tuple[str, str], dict[str, object]] = {}
-    if perturb:
-        for label, (preset, over) in labels.items():
-            for tag, values in perturbations(preset, over).items():
-                perturbed[(label, tag)] = values
-                for name in (*FIG3, *IV):
-                    jobs.append((name, preset, {**variant_values(name, values), **base}))
-                    keys.append((label, name, f"perturbed:{tag}"))
     evidence: dict[str, Evidence] = {}
 
     def steady_states() -> None:  # in this process, while the pool computes the runs
@@ -297,25 +292,66 @@ def gather(
                 ev.convergence[(name, fine)] = result
             elif tag.startswith("rtol") and name in STICK_SLIP:
                 ev.tolerance[name] = result
-        elif isinstance(n, str):
-            tag = n.split(":", 1)[1]
-            if tag not in ev.perturbed:
-                ev.perturbed[tag] = Evidence(label, resolution, {}, {}, ev.steady,
-                                             perturbed[(label, tag)], ev.steady_parameters)
-            ev.perturbed[tag].runs[name] = result
         else:
             ev.convergence[(name, n)] = result
-    for ev in evidence.values():  # shared convergence runs, the main grid's replaced by the perturbed
+    for label, ev in evidence.items():
         for tag, ce in ev.checks.items():
             # a check at 2N is the same report at that grid; at the tight tolerance, at the report's
             ce.resolution = replace(resolution, n_cells=fine) if tag.endswith("cells") else resolution
             ce.tolerance, ce.convergence = ev.tolerance, ev.convergence
-        for pe in ev.perturbed.values():
-            pe.tolerance = ev.tolerance
-            pe.convergence = {**ev.convergence, **{(name, resolution.n_cells): pe.runs[name]
-                                                   for name in CONVERGENCE if (name, resolution.n_cells)
-                                                   in ev.convergence}}
+        if perturb:
+            preset, over = labels[label]
+            for tag, values in perturbations(preset, over).items():
+                # the other grids' convergence runs and the tolerance runs are shared; the main
+                # grid's are the perturbed runs themselves, so they are left out here
+                shared = {k: r for k, r in ev.convergence.items() if k[1] != resolution.n_cells}
+                ev.perturbed[tag] = Evidence(label, resolution, PerturbedRuns(preset, values, base), shared,
+                                             ev.steady, values, ev.steady_parameters, ev.tolerance)
     return evidence
+
+
+class MissingRunsError(LookupError):
+    """Perturbed runs that a verdict needs have not been computed yet
+    (:func:`fill_perturbed` computes them)."""
+
+
+class PerturbedRuns(dict[str, RunResult]):
+    """The runs of one perturbed evidence, computed only when a claim needs them.
+
+    Reading a run that is not there records its name in :attr:`missing` and raises
+    :class:`MissingRunsError`; :func:`fill_perturbed` then computes every missing
+    run of one preset's perturbation with the same settings as the main runs."""
+
+    def __init__(self, preset: str, values: Mapping[str, object], base: Mapping[str, object]) -> None:
+        super().__init__()
+        self.preset, self.values, self.base = preset, dict(values), dict(base)
+        self.missing: set[str] = set()
+
+    def __missing__(self, name: str) -> RunResult:
+        self.missing.add(name)
+        raise MissingRunsError(f"perturbed run {name!r} not computed yet")
+
+    def request(self, names: Sequence[str] | set[str]) -> bool:
+        """Record the runs of ``names`` not computed yet; whether any was missing."""
+        new = set(names) - set(self)
+        self.missing |= new
+        return bool(new)
+
+    def job(self, name: str) -> Job:
+        """The job that computes the perturbed run ``name``."""
+        return (name, self.preset, {**variant_values(name, self.values), **self.base})
+
+
+def fill_perturbed(evidence: Sequence[Evidence], workers: int = DEFAULT_WORKERS,
+                   on_done: Callable[[int, int], None] | None = None) -> int:
+    """Compute, on one pool, every perturbed run that a verdict has asked for; how many."""
+    wanted = [(pe.runs, name) for ev in evidence for pe in ev.perturbed.values()
+              if isinstance(pe.runs, PerturbedRuns) for name in sorted(pe.runs.missing)]
+    results = run_jobs([runs.job(name) for runs, name in wanted], workers, on_done)
+    for (runs, name), result in zip(wanted, results, strict=True):
+        runs[name] = result
+        runs.missing.discard(name)
+    return len(wanted)
 
 
 def perturbations(preset: str, overrides: Mapping[str, object]) -> dict[str, dict[str, object]]:

@@ -17,12 +17,12 @@ Only PASS counts as reproduced.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 from . import criteria as cr
 from .reads import Measure, Part, PremiseAbsentError, unresolved
-from .runs import Evidence
+from .runs import Evidence, MissingRunsError, PerturbedRuns
 
 #: The words of the claims table.  Only PASS counts as reproduced.
 PASS, FAIL, NA, INDETERMINATE, UNDER_RESOLVED, UNCONVERGED = (
@@ -104,6 +104,28 @@ def is_dynamic(claim: Judged) -> bool:
     return not claim.section.startswith("IV.A")
 
 
+class _Reading(dict):  # type: ignore[type-arg]
+    """A preset's runs that remember which of them were read."""
+
+    def __init__(self, runs: dict) -> None:  # type: ignore[type-arg]
+        super().__init__(runs)
+        self.read: set[str] = set()
+
+    def __getitem__(self, name: str) -> object:
+        self.read.add(name)
+        return super().__getitem__(name)
+
+
+def reads(claim: Judged, ev: Evidence) -> set[str]:
+    """The names of the runs that ``claim`` reads on ``ev``."""
+    seen = _Reading(ev.runs)
+    try:
+        claim.evaluate(replace(ev, runs=seen))  # type: ignore[arg-type]
+    except (PremiseAbsentError, LookupError, ValueError):
+        pass  # what it read before it stopped is what it reads
+    return seen.read
+
+
 def evaluate(claims: Sequence[Judged], ev: Evidence) -> list[Verdict]:
     """Every claim's verdict for one preset's evidence.
 
@@ -114,19 +136,38 @@ def evaluate(claims: Sequence[Judged], ev: Evidence) -> list[Verdict]:
     (``ev.perturbed``, the same runs with one input changed by a rounding-size
     factor, :data:`stz_reports.criteria.PERTURBATIONS`), a PASS that becomes
     anything else under one of them is INDETERMINATE: set by rounding, not by the
-    model.  Neither counts as reproduced."""
+    model.  Neither counts as reproduced.
+
+    Only the claims that pass here are evaluated on the perturbed evidence (no other
+    verdict can become INDETERMINATE).  Where its runs are computed on demand
+    (:class:`stz_reports.runs.PerturbedRuns`) and some that these claims read are not
+    there yet, they are recorded as missing and :class:`MissingRunsError` is raised:
+    :func:`stz_reports.claims.judge` computes them and asks again."""
     base = _evaluate_once(claims, ev)
     checks = {tag: _evaluate_once(claims, ce) for tag, ce in ev.checks.items()}
-    others = {tag: _evaluate_once(claims, pe) for tag, pe in ev.perturbed.items()}
-    out = []
+    out: list[Verdict] = []
     for i, (c, v) in enumerate(zip(claims, base, strict=True)):
         differ = [f"{vs[i].status} at {tag}" for tag, vs in checks.items() if vs[i].status != v.status]
-        flips = [f"{vs[i].status} under {tag}" for tag, vs in others.items() if vs[i].status != v.status]
         if differ and is_dynamic(c) and v.status != UNDER_RESOLVED:
             out.append(Verdict(v.key, f"{v.status} at the report grid but {', '.join(differ)}: {v.value}",
                                False, UNCONVERGED))
-        elif flips and v.status == PASS:
-            out.append(Verdict(v.key, f"PASS here but {'; '.join(flips)}: {v.value}", False, INDETERMINATE))
         else:
             out.append(v)
+    passing = [i for i, v in enumerate(out) if v.status == PASS]
+    if not ev.perturbed or not passing:
+        return out
+    on_demand = [pe.runs for pe in ev.perturbed.values() if isinstance(pe.runs, PerturbedRuns)]
+    if on_demand:
+        names = set().union(*(reads(claims[i], ev) for i in passing))
+        if any([runs.request(names) for runs in on_demand]):
+            raise MissingRunsError(f"{ev.preset}: perturbed runs not computed yet")
+    chosen = [claims[i] for i in passing]
+    others = {tag: _evaluate_once(chosen, pe) for tag, pe in ev.perturbed.items()}
+    if any(runs.missing for runs in on_demand):  # a claim read other runs once perturbed
+        raise MissingRunsError(f"{ev.preset}: perturbed runs not computed yet")
+    for j, i in enumerate(passing):
+        v = out[i]
+        flips = [f"{vs[j].status} under {tag}" for tag, vs in others.items() if vs[j].status != v.status]
+        if flips:
+            out[i] = Verdict(v.key, f"PASS here but {'; '.join(flips)}: {v.value}", False, INDETERMINATE)
     return out

@@ -89,7 +89,7 @@ def evaluate_point(p: Point, res: Resolution, workers: int, convergence: bool) -
     ev = gather([], res, workers=workers, extra={p.label: {"preset": "calibrated",
                                                           "overrides": p.overrides}},
                 convergence=convergence)[p.label]
-    verdicts = claims.evaluate(ev)
+    verdicts = claims.judge({p.label: ev}, workers)[p.label]
     return {"label": p.label, "law": p.law, "init_amplitude": p.amplitude, "geff_ratio": p.ratio,
             "diffusion": p.diffusion, "D0": p.D0, "machine_stiffness": machine_stiffness(p.ratio),
             "n_cells": res.n_cells,

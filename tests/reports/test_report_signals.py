@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -27,7 +28,28 @@ def _alive(pgid: int) -> bool:
     return True
 
 
-@pytest.mark.parametrize("phase", ["runs 10/", "runs 188/188"])  # the pool's runs; the figures' pool
+def _last_of(what: str) -> Callable[[str], bool]:
+    """The progress line ``what k/n`` with k = n: the pool has finished those."""
+    def seen(text: str) -> bool:
+        if not text.startswith(what + " "):
+            return False
+        k, n = text.split()[-1].split("/")
+        return k == n
+    return seen
+
+
+def _first(what: str) -> Callable[[str], bool]:
+    """The first progress line that starts with ``what``."""
+    return lambda text: text.startswith(what)
+
+
+#: The pool's runs, its perturbed runs (only those the passing claims read), and the
+#: figures' pool (after the last perturbed run).
+PHASES = {"runs": _first("runs 10/"), "perturbed runs": _first("perturbed runs 10/"),
+          "figures": _last_of("perturbed runs")}
+
+
+@pytest.mark.parametrize("phase", sorted(PHASES))
 @pytest.mark.parametrize(("sig", "status", "line"), [(signal.SIGTERM, 143, "stz: terminated"),
                                                      (signal.SIGINT, 130, "stz: interrupted")])
 def test_a_signal_ends_the_report_and_its_workers_at_once(tmp_path: Path, phase, sig, status, line) -> None:
@@ -39,9 +61,9 @@ def test_a_signal_ends_the_report_and_its_workers_at_once(tmp_path: Path, phase,
         seen = []
         for text in proc.stderr:
             seen.append(text)
-            if text.startswith(phase):
+            if PHASES[phase](text):
                 break
-        assert seen and seen[-1].startswith(phase), seen
+        assert seen and PHASES[phase](seen[-1]), seen
         sent = time.monotonic()
         if sig == signal.SIGINT:
             os.killpg(proc.pid, sig)  # the whole group, as a terminal's Ctrl-C
@@ -55,7 +77,7 @@ def test_a_signal_ends_the_report_and_its_workers_at_once(tmp_path: Path, phase,
         proc.wait()
         proc.stderr.close()
     assert proc.returncode == status
-    assert [ln for ln in rest.splitlines() if not ln.startswith("runs ")] == [line], rest
+    assert [ln for ln in rest.splitlines() if not ln.startswith(("runs ", "perturbed runs "))] == [line], rest
     assert took < EXIT_BOUND_S, took
     deadline = time.monotonic() + 2.0
     while _alive(proc.pid) and time.monotonic() < deadline:
