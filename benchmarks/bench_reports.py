@@ -11,9 +11,15 @@ printed as Markdown for docs/benchmarks.md (section "Reports").  One untimed
 tree's compile cache), so the timed runs are later processes (left out
 with ``--skip-quick``, for caches already filled).
 
-    python benchmarks/bench_reports.py [--before DIR] [--repeats 3] [--workers 2]
-                                       [--full] [--calibration] [--full-calibration]
-                                       [--skip-quick]
+A tree whose packages are installed in an environment of its own (the reports'
+package ``stz_reports`` is the folder ``reports/``, which ``PYTHONPATH`` alone does
+not map) is run by that environment's interpreter: ``--before-python``.  With
+``--cold`` every timed job starts with an empty home folder and empty caches
+(byte code aside), as a first report on a fresh machine does.
+
+    python benchmarks/bench_reports.py [--before DIR] [--before-python EXE] [--repeats 3]
+                                       [--workers 2] [--full] [--full-repeats 1] [--cold]
+                                       [--calibration] [--full-calibration] [--skip-quick]
 """
 
 from __future__ import annotations
@@ -43,13 +49,22 @@ def command(job: str, out: Path, workers: int) -> list[str]:
     return args + (["--quick"] if job == "report --quick" else [])
 
 
-def timed(tree: Path, job: str, workers: int, timeout: float) -> float:
-    """Wall seconds of one job run from ``tree`` in a fresh process."""
-    env = {**os.environ, "PYTHONPATH": str(tree)}
+def timed(tree: Path, job: str, workers: int, timeout: float, python: str | None = None,
+          cold: bool = False) -> float:
+    """Wall seconds of one job run from ``tree`` in a fresh process (by ``python``, an
+    interpreter with ``tree`` installed, else this one with ``PYTHONPATH``); ``cold``:
+    in an empty home folder with empty caches."""
+    env = dict(os.environ) if python else {**os.environ, "PYTHONPATH": str(tree)}
     with tempfile.TemporaryDirectory(prefix="bench_report_") as tmp:
+        if cold:
+            home = Path(tmp) / "home"
+            env.update(HOME=str(home), XDG_CACHE_HOME=str(home / ".cache"), MPLCONFIGDIR=str(home / "mpl"),
+                       NUMBA_CACHE_DIR=str(home / "numba"))
+        cmd = command(job, Path(tmp), workers)
+        if python:
+            cmd[0] = python
         t0 = time.perf_counter()
-        done = subprocess.run(command(job, Path(tmp), workers), env=env, cwd=tmp, timeout=timeout,
-                              capture_output=True, text=True)
+        done = subprocess.run(cmd, env=env, cwd=tmp, timeout=timeout, capture_output=True, text=True)
         wall = time.perf_counter() - t0
     if done.returncode != 0:
         raise SystemExit(f"{job} from {tree} failed ({done.returncode}):\n{done.stderr[-2000:]}")
@@ -60,7 +75,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", type=Path, default=None,
                     help="a second source tree (e.g. a worktree of an older commit) timed side by side")
+    ap.add_argument("--before-python", default=None,
+                    help="the interpreter of an environment in which the --before tree is installed")
     ap.add_argument("--repeats", type=int, default=3, help="repeats of stz report --quick")
+    ap.add_argument("--full-repeats", type=int, default=1, help="repeats of the full stz report")
+    ap.add_argument("--cold", action="store_true", help="every timed job in an empty home with empty caches")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--full", action="store_true", help="also one full `stz report` per tree (minutes)")
     ap.add_argument("--calibration", action="store_true",
@@ -77,17 +96,18 @@ def main() -> None:
     if args.calibration:
         jobs.append(("calibration --quick", args.repeats))
     if args.full:
-        jobs.append(("report (full)", 1))
+        jobs.append(("report (full)", args.full_repeats))
     if args.full_calibration:
         jobs.append(("calibration (full)", 1))
-    for tree in trees.values() if not args.skip_quick else ():  # untimed: caches
-        timed(tree, "report --quick", args.workers, args.timeout)
+    pythons = {"before": args.before_python}
+    for label, tree in trees.items() if not args.skip_quick else ():  # untimed: caches
+        timed(tree, "report --quick", args.workers, args.timeout, pythons.get(label))
     walls: dict[tuple[str, str], list[float]] = {}
     for job, repeats in jobs:
         for i in range(repeats):
             order = list(trees.items()) if i % 2 == 0 else list(trees.items())[::-1]
             for label, tree in order:
-                w = timed(tree, job, args.workers, args.timeout)
+                w = timed(tree, job, args.workers, args.timeout, pythons.get(label), args.cold)
                 walls.setdefault((job, label), []).append(w)
                 print(f"{job} [{label}] {w:.1f} s", file=sys.stderr, flush=True)
     labels = list(trees)
@@ -102,7 +122,7 @@ def main() -> None:
         ratio = f" {med[0] / med[1]:.2f}x |" if len(labels) == 2 else ""
         print(f"| {job} | " + " | ".join(f"{m:.1f}" for m in med) + f" |{ratio} {repeats} | {each} |")
     for label, tree in trees.items():
-        print(f"\n{label}: {tree}")
+        print(f"\n{label}: {tree}" + (f" (run by {pythons[label]})" if pythons.get(label) else ""))
 
 
 if __name__ == "__main__":
