@@ -239,13 +239,30 @@ def _maps(ev: Evidence, folder: Path, name: str, layout: list[list[str]], titles
                 digits=MAP_DIGITS)
 
 
-def _map_note(ev: Evidence) -> str:
+def _map_note(ev: Evidence, names: Sequence[str]) -> str:
+    """How a map's cells are drawn, and which of its runs cycle more slowly than a drawn row."""
+    from . import criteria as cr
+    from .runs import drop_series
+
     r = next(iter(ev.runs.values()))
     rows = -(-r.chi.shape[0] // MAP_ROWS)
     cols = -(-r.chi.shape[1] // MAP_COLUMNS)
-    return (f"Each drawn cell is the mean of {rows} output samples (every {_interval(ev):g} of strain) "
-            f"by {cols} grid cells, so that stick-slip cycles shorter than a drawn row are averaged, "
-            f"not aliased into stripes.")
+    span = float(rounded(rows * _interval(ev)))
+    slow = []
+    for name in names:
+        peaks = cr.event_peaks(*drop_series(ev.runs[name]))
+        recurrence = float(rounded(cr.mean_recurrence(peaks), 2)) if len(peaks) >= 3 else 0.0
+        if recurrence > span:  # compared rounded, as the caption prints it
+            slow.append(f"{name} ({recurrence:g})")
+    text = (f"Each drawn cell is the mean of {rows} output samples (every {_interval(ev):g} of strain) "
+            f"by {cols} grid cells, so that stick-slip cycles shorter than a drawn row ({span:g} of "
+            f"strain) are averaged, not aliased into stripes.")
+    if slow:
+        panels = "that panel" if len(slow) == 1 else "those panels"
+        text += (f" The cycles of {', '.join(slow)} (mean recurrence on the integrator's steps, in "
+                 f"strain) are longer than a row: the rows catch them at different phases, so the "
+                 f"horizontal stripes in {panels} are the stick-slip cycles, not structure of the band.")
+    return text
 
 
 def compactivity(ev: Evidence, folder: Path) -> FigureInfo:
@@ -253,11 +270,12 @@ def compactivity(ev: Evidence, folder: Path) -> FigureInfo:
     layout = [[f"r{rate}-{case}" for rate in RATES] for case in CASES]
     titles = [[f"{rate}/s, {_label(case)}" for rate in RATES] for case in CASES]
     _maps(ev, folder, "fig4-compactivity", layout, titles, f"compactivity, {_preset_title(ev)}")
+    names = [n for row in layout for n in row]
     return FigureInfo("fig4-compactivity", "Fig. 4: compactivity maps",
                       f"Compactivity chi over y / L (horizontal) and imposed strain (vertical); columns "
                       f"10, 100, 1000/s, rows frictionless unvibrated, frictionless vibrated, frictional "
                       f"unvibrated, frictional vibrated; {_grid_text(ev)}; one colour scale for all "
-                      f"panels. {_map_note(ev)}")
+                      f"panels. {_map_note(ev, names)}")
 
 
 def _iv_layout() -> tuple[list[list[str]], list[list[str]]]:
@@ -317,7 +335,7 @@ def iv_compactivity(ev: Evidence, folder: Path) -> FigureInfo:
     return FigureInfo("fig6-iv-compactivity", "Fig. 6: intermittent vibrations, compactivity",
                       f"Compactivity maps of the nine runs of Fig. 5: columns rho* = "
                       f"{', '.join(f'{v:g}' for v in IV_INTENSITIES.values())}, rows short, medium, long "
-                      f"episodes; {_grid_text(ev)}. {_map_note(ev)}")
+                      f"episodes; {_grid_text(ev)}. {_map_note(ev, [n for row in layout for n in row])}")
 
 
 def convergence(ev: Evidence, folder: Path) -> FigureInfo:

@@ -174,6 +174,29 @@ def test_a_map_averages_a_cycle_faster_than_its_rows_instead_of_aliasing_it(evid
     assert size % 2 == 0 and np.allclose(drawn[:-1], 0.25)
 
 
+def test_a_map_caption_names_the_runs_whose_cycle_is_longer_than_a_row(evidence, tmp_path) -> None:
+    """A drawn row of 4 samples spans 0.04 of strain: the sawtooth of period 0.1 is longer
+    and is named with its recurrence; one of period 0.03 is averaged (not named), and a
+    run without drops is not named either."""
+    ev = Evidence(evidence.preset, evidence.resolution, dict(evidence.runs), evidence.convergence,
+                  evidence.steady)
+    base = ev.runs["r10-frictional-unvibrated"]
+    e = base.series["strain"]
+    smooth = {**base.series, "shear_stress": np.minimum(44.0 * e, 22.0) * 1e6}
+    k = np.arange(e.size)
+    fast = {**base.series, "shear_stress": np.where(e < 0.5, 44.0 * e, 20.0 + (k % 3)) * 1e6}
+    for name in FIG3:
+        series = base.series if name == "r10-frictional-unvibrated" else (
+            fast if name == "r100-frictional-unvibrated" else smooth)
+        ev.runs[name] = FakeRun(base.params, base.y, series, base.chi)
+    caption = figures.compactivity(ev, tmp_path).caption
+    span = -(-e.size // figures.MAP_ROWS) * INTERVAL
+    assert 0.03 < span < PERIOD
+    assert f"drawn row ({span:g} of strain)" in caption
+    assert f"The cycles of r10-frictional-unvibrated ({PERIOD:g}) " in caption
+    assert "r100-frictional-unvibrated (" not in caption and "that panel" in caption
+
+
 def test_compactivity_maps_have_no_grid_lines(evidence, drawn) -> None:
     fig = drawn(figures.compactivity, evidence)["fig4-compactivity"]
     maps = [ax for ax in fig.axes if ax.get_title()]  # not the colour bar
