@@ -56,6 +56,15 @@ CORNER_AMPLITUDE = 0.05
 
 SCREEN = Resolution("screen", 100, None, (50, 100, 200))
 
+#: Stage ``report-grid`` (after the criteria were read a third time and the report
+#: moved to 800 cells): the quadratic form's points at Table I's D0 screened at 200
+#: cells without checks, then the best :data:`REPORT_GRID_FINALISTS` by the selection
+#: rule confirmed at the report's grid with every check of the report (twice the
+#: grid, the tight tolerance, the rounding-size perturbations).
+REPORT_SCREEN = Resolution("report-screen", 200, None, (100, 200, 400))
+
+REPORT_GRID_FINALISTS = 4
+
 
 def machine_stiffness(ratio: float) -> float:
     """k (Pa/m) giving G_eff = ratio * G for the registry's G and L (0 = rigid)."""
@@ -205,6 +214,8 @@ class Plan:
     strength_points: Sequence[Point]
     robust_finalists: int = ROBUST_FINALISTS
     diffusion_grids: Sequence[int] = field(default=DIFFUSION_GRIDS)
+    report_screen: Resolution = REPORT_SCREEN
+    report_grid_finalists: int = REPORT_GRID_FINALISTS
 
 
 def default_plan() -> Plan:

@@ -71,6 +71,17 @@ def eligible(record: Record) -> bool:
     return headline_passed(record) == len(HEADLINE)
 
 
+#: Verdicts that are labels, not judgements: a claim whose quantity is not converged at
+#: the report's grid (or whose band it does not resolve) is neither reproduced nor not.
+UNJUDGED = (claims.UNCONVERGED, claims.UNDER_RESOLVED)
+
+
+def judged(record: Record) -> bool:
+    """Amendment 4, for the report's grid: every verdict of the point is a judgement
+    (none UNCONVERGED or UNDER-RESOLVED), so that the preset's claims table has none."""
+    return not any(v in UNJUDGED for v in record["verdicts"].values())
+
+
 def best(records: Sequence[Record], headline: bool = True) -> Record:
     """The record the selection rule picks (``headline=False``: the rule without step 0)."""
     return sorted(records, key=lambda r: rank_key(record_point(r), r)[0 if headline else 1:])[0]

@@ -213,6 +213,20 @@ def strength_confirm(study: Study) -> None:
     _evaluate_at(study, todo, study.plan.full, "strength-confirm.jsonl", True)
 
 
+def report_grid(study: Study) -> None:
+    """The quadratic form's points (Table I's D0) screened at 200 cells with the criteria as
+    read now, then the best by the selection rule (and those asked for) at the report's
+    grid with every check the report makes."""
+    _evaluate_at(study, study.plan.diffusion_points, study.plan.report_screen, "report-screen.jsonl", False)
+    screened = load(study.path("report-screen.jsonl"))
+    unknown = [lab for lab in study.points if lab not in screened]
+    if unknown:
+        raise StageError(f"not a point of the report-grid screen: {', '.join(unknown)}")
+    todo = finalists(screened, study.plan.report_grid_finalists)
+    todo += [record_point(screened[lab]) for lab in study.points if lab not in {p.label for p in todo}]
+    _evaluate_at(study, todo, study.plan.full, "report-grid.jsonl", True)
+
+
 def table(study: Study) -> None:
     """The page and the figures from the records of every stage."""
     labels = {p.label for p in study.plan.screen_points}
@@ -230,12 +244,14 @@ def table(study: Study) -> None:
     strength_confirmed = list(load(study.path("strength-confirm.jsonl")).values())
     if strength_recs:
         figures.tradeoff_figure(strength_recs, study.folder)
+    report = (list(load(study.path("report-screen.jsonl")).values()),
+              list(load(study.path("report-grid.jsonl")).values()))
     results.write_text(study.page, tables.page(strength_recs, strength_confirmed, screened, confirmed, chosen,
-                                               pool, quadratic, grid, list(robust_recs.values())))
+                                               pool, quadratic, grid, list(robust_recs.values()), report))
     study.log(f"wrote {study.page}")
 
 
 #: The stages by their names on the command line, in the order they are run.
 STAGES: Mapping[str, Callable[[Study], None]] = {
     "screen": screen, "confirm": confirm, "diffusion": diffusion, "robust": robust, "strength": strength,
-    "strength-confirm": strength_confirm, "table": table}
+    "strength-confirm": strength_confirm, "report-grid": report_grid, "table": table}

@@ -68,3 +68,41 @@ def test_every_stage_writes_the_reference_outputs_on_a_small_plan(tmp_path: Path
 
 if __name__ == "__main__":
     run_stages(Path(sys.argv[1]), Path(sys.argv[2]))
+
+
+def test_report_grid_stage_screens_then_confirms_the_best_at_the_report_grid(tmp_path: Path) -> None:
+    """Stage ``report-grid``: every quadratic point at the screen's grid without checks, the
+    best by the rule at the report's grid with its checks, each record what a direct
+    evaluation of that point gives, and its table."""
+    from dataclasses import replace
+
+    from stz_reports import claims
+    from stz_reports.runs import gather
+
+    plan = replace(small_plan(), report_screen=Resolution("report-screen", 20, 2.0, (10, 20, 40)),
+                   report_grid_finalists=1,
+                   diffusion_points=[study.point("A=0.98,B=1.6", 0.05, 0.5, "quadratic"),
+                                     study.point("A=0.98,B=1.6", 0.05, 1.0, "quadratic")])
+    out, page = tmp_path / "study", tmp_path / "study.md"
+    args = ["--dir", str(out), "--workers", "2"]
+    assert main(["report-grid", *args], plan, page) == 0
+    screened = [json.loads(line) for line in (out / "report-screen.jsonl").read_text().splitlines()]
+    confirmed = [json.loads(line) for line in (out / "report-grid.jsonl").read_text().splitlines()]
+    assert [r["label"] for r in screened] == [p.label for p in plan.diffusion_points]
+    assert {r["n_cells"] for r in screened} == {20} and not any(r["convergence"] for r in screened)
+    assert len(confirmed) == 1 and confirmed[0]["n_cells"] == 24 and confirmed[0]["convergence"]
+    best = study.finalists({r["label"]: r for r in screened}, 1)[0]
+    assert confirmed[0]["label"] == best.label
+    ev = gather([], plan.full, workers=2, extra={best.label: {"preset": "calibrated",
+                                                              "overrides": best.overrides}})
+    direct = claims.judge(ev, workers=2)[best.label]
+    assert confirmed[0]["verdicts"] == {v.key: v.status for v in direct}
+    assert main(["report-grid", *args], plan, page) == 0  # resumes: nothing is run again
+    assert len((out / "report-grid.jsonl").read_text().splitlines()) == 1
+    from stz_reports.study import tables
+
+    text = tables.report_grid_markdown(screened, confirmed)
+    assert text.startswith("# Joint calibration study\n") and "Stage `report-grid`" in text
+    assert "## Confirmed at the report's grid (24 cells, every check)" in text
+    assert f"| passed | {confirmed[0]['passed']} |" in text
+    assert tables.report_grid_markdown([], []) == ""  # not run: the page is as before
