@@ -10,11 +10,13 @@ Thresholds are module constants, stated once and quoted by the claims table.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
 
-from stz_core.diagnostics import DROP_THRESHOLD, stress_drops
+from stz_core.diagnostics import DROP_THRESHOLD, StressDrop, stress_drops
 from stz_core.registry import REGISTRY
 
 #: Final values are averaged over this last fraction of the imposed strain.
@@ -103,6 +105,31 @@ GRID_CHECK_FACTOR = 2
 SIMILAR_CURVES = 0.1
 
 
+#: Drop lists already found, by the content of the series and the threshold: the claims
+#: read the same runs' drops many times over, and finding them walks every step.
+_DROPS: OrderedDict[bytes, list[StressDrop]] = OrderedDict()
+#: How many drop lists are kept (each a few kB; a report reads a few hundred runs).
+DROPS_KEPT = 1024
+
+
+def drops(strain: np.ndarray, stress: np.ndarray, min_drop: float) -> list[StressDrop]:
+    """:func:`stz_core.diagnostics.stress_drops`, remembered by the series' content (not by
+    the arrays' identity, so a changed or another array never gets a stale answer)."""
+    e = np.ascontiguousarray(strain, dtype=float)
+    s = np.ascontiguousarray(stress, dtype=float)
+    h = hashlib.blake2b(digest_size=16)
+    for part in (np.array([e.size, s.size], dtype=np.int64), e, s, np.array([min_drop], dtype=float)):
+        h.update(part.data)
+    key = h.digest()
+    if key in _DROPS:
+        _DROPS.move_to_end(key)
+    else:
+        _DROPS[key] = stress_drops(e, s, min_drop)
+        if len(_DROPS) > DROPS_KEPT:
+            _DROPS.popitem(last=False)
+    return list(_DROPS[key])
+
+
 def tail_mean(strain: np.ndarray, values: np.ndarray, fraction: float = TAIL_FRACTION) -> float:
     """Mean of ``values`` over the last ``fraction`` of the strain range."""
     e = np.asarray(strain, dtype=float)
@@ -162,10 +189,10 @@ def stick_slip_events(
     e = np.asarray(strain, dtype=float)
     s = np.asarray(stress, dtype=float)
     peak = float(np.max(np.abs(s))) if s.size else 0.0
-    drops = stress_drops(e, s, rel_threshold * max(peak, 1e-300))[1:]
+    found = drops(e, s, rel_threshold * max(peak, 1e-300))[1:]
     lo = -np.inf if start is None else start
     hi = np.inf if end is None else end
-    return [d.size for d in drops if lo <= d.strain_peak <= hi]
+    return [d.size for d in found if lo <= d.strain_peak <= hi]
 
 
 def has_stick_slip(strain: np.ndarray, stress: np.ndarray, start: float | None = None,
@@ -180,10 +207,10 @@ def recurrence_cv(strain: np.ndarray, stress: np.ndarray) -> float:
     e = np.asarray(strain, dtype=float)
     s = np.asarray(stress, dtype=float)
     peak = float(np.max(np.abs(s))) if s.size else 0.0
-    drops = stress_drops(e, s, DROP_THRESHOLD * max(peak, 1e-300))[1:]
-    if len(drops) < 3:
+    found = drops(e, s, DROP_THRESHOLD * max(peak, 1e-300))[1:]
+    if len(found) < 3:
         return float("nan")
-    gaps = np.diff([d.strain_peak for d in drops])
+    gaps = np.diff([d.strain_peak for d in found])
     return float(np.std(gaps) / np.mean(gaps))
 
 
@@ -221,10 +248,10 @@ def event_peaks(strain: np.ndarray, stress: np.ndarray, start: float | None = No
     e = np.asarray(strain, dtype=float)
     s = np.asarray(stress, dtype=float)
     peak = float(np.max(np.abs(s))) if s.size else 0.0
-    drops = stress_drops(e, s, DROP_THRESHOLD * max(peak, 1e-300))[1:]
+    found = drops(e, s, DROP_THRESHOLD * max(peak, 1e-300))[1:]
     lo = -np.inf if start is None else start
     hi = np.inf if end is None else end
-    return [float(d.strain_peak) for d in drops if lo <= d.strain_peak <= hi]
+    return [float(d.strain_peak) for d in found if lo <= d.strain_peak <= hi]
 
 
 def mean_recurrence(peaks: Sequence[float]) -> float:

@@ -168,3 +168,21 @@ def test_stick_slip_lasts_a_window_only_with_an_event_in_its_second_half() -> No
     assert not cr.lasts_window([0.55, 0.7, 0.95], 0.5, 1.5)  # died out by the middle
     assert not cr.lasts_window([0.6, 1.2], 0.5, 1.5)  # fewer than three events
     assert not cr.lasts_window([0.1, 0.2, 1.6, 1.7], 0.5, 1.5)  # none inside
+
+
+def test_remembered_drops_are_the_core_s_and_follow_the_content_not_the_array() -> None:
+    """The claims' drop lists are remembered; each is what the core finds on the series
+    as it is now: the same array changed in place, or another threshold, is found anew."""
+    from stz_reports.criteria import drops
+
+    from stz_core.diagnostics import stress_drops
+
+    rng = np.random.default_rng(7)
+    e = np.linspace(0.0, 3.0, 3001)
+    s = 20.0 + 2.0 * ((e / 0.1) % 1.0) + 0.01 * rng.standard_normal(e.size)
+    assert drops(e, s, 0.5) == stress_drops(e, s, 0.5) and len(drops(e, s, 0.5)) >= 25
+    assert drops(e, s, 0.5) == stress_drops(e, s, 0.5)  # remembered, the same answer
+    s[e > 1.5] = 21.0  # no drops after strain 1.5, same array object
+    assert drops(e, s, 0.5) == stress_drops(e, s, 0.5)
+    assert max(d.strain_peak for d in drops(e, s, 0.5)) < 1.51
+    assert drops(e, s, 5.0) == stress_drops(e, s, 5.0) == []
