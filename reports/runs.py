@@ -218,6 +218,7 @@ def gather(
     on_done: Callable[[int, int], None] | None = None,
     convergence: bool = True,
     perturb: bool | None = None,
+    meanwhile: Callable[[], object] | None = None,
 ) -> dict[str, Evidence]:
     """Compute the evidence of every preset (all runs of all presets share one pool).
 
@@ -229,7 +230,8 @@ def gather(
     changes an input (a rigid machine's k = 0 is not perturbed), whose runs are
     computed on demand (:class:`PerturbedRuns`, :func:`fill_perturbed`): only a
     PASS can become INDETERMINATE, so only the runs that passing claims read are
-    needed (:func:`stz_reports.claims.judge`).
+    needed (:func:`stz_reports.claims.judge`).  ``meanwhile`` is work of this process
+    that overlaps the runs, after the steady states.
     """
     if perturb is None:
         perturb = convergence
@@ -272,6 +274,8 @@ def gather(
             sp = steady_params(preset, {k: v for k, v in over.items() if k not in ("n_cells",)})
             curves = steady_curves(sp, STEADY_RATES)
             evidence[label] = Evidence(label, resolution, {}, {}, curves, over, sp)
+        if meanwhile is not None:
+            meanwhile()
 
     results = run_jobs(jobs, workers, on_done, meanwhile=steady_states)
     for (label, name, n), result in zip(keys, results, strict=True):
