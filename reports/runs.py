@@ -305,10 +305,10 @@ def gather(
             ce.tolerance, ce.convergence = ev.tolerance, ev.convergence
         if perturb:
             preset, over = labels[label]
+            # the other grids' convergence runs and the tolerance runs are shared; the main
+            # grid's are the perturbed runs themselves, so they are left out here
+            shared = {k: r for k, r in ev.convergence.items() if k[1] != resolution.n_cells}
             for tag, values in perturbations(preset, over).items():
-                # the other grids' convergence runs and the tolerance runs are shared; the main
-                # grid's are the perturbed runs themselves, so they are left out here
-                shared = {k: r for k, r in ev.convergence.items() if k[1] != resolution.n_cells}
                 ev.perturbed[tag] = Evidence(label, resolution, PerturbedRuns(preset, values, base), shared,
                                              ev.steady, values, ev.steady_parameters, ev.tolerance)
     return evidence
