@@ -4,8 +4,11 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
+
+from stz_core import interrupts
 
 from ..runs import DEFAULT_WORKERS
 from .grid import Plan, default_plan
@@ -34,8 +37,15 @@ def main(argv: list[str] | None = None, plan: Plan | None = None, page: Path = P
     study = Study(plan or default_plan(), args.dir, args.workers, args.finalists, tuple(args.point), page,
                   lambda s: print(s, file=sys.stderr, flush=True))
     try:
-        STAGES[args.stage](study)
+        with interrupts.handled():
+            STAGES[args.stage](study)
     except StageError as exc:
         print(f"study: {exc}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, interrupts.Terminated) as exc:
+        sig = interrupts.signal_behind(exc) or signal.SIGINT
+        words = "terminated" if sig == signal.SIGTERM else "interrupted"
+        print(f"study: {words}; the points finished so far are kept in {args.dir} and a new call resumes "
+              "after them", file=sys.stderr)
+        return interrupts.EXIT_STATUS[sig]
     return 0

@@ -9,6 +9,7 @@ process in the project's style (``stz_core.plotting``) would change."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import subprocess
@@ -106,3 +107,46 @@ def test_report_grid_stage_screens_then_confirms_the_best_at_the_report_grid(tmp
     assert "## Confirmed at the report's grid (24 cells, every check)" in text
     assert f"| passed | {confirmed[0]['passed']} |" in text
     assert tables.report_grid_markdown([], []) == ""  # not run: the page is as before
+
+
+@pytest.mark.parametrize(("sig", "status", "word"), [(15, 143, "terminated"), (2, 130, "interrupted")])
+def test_a_signal_ends_a_stage_with_one_line_and_keeps_the_finished_points(tmp_path: Path, sig, status,
+                                                                           word) -> None:
+    """SIGTERM or Ctrl-C during a stage: exit 128 + signal, one line saying the finished points
+    are kept, every record line whole, no worker left (a new call resumes after them)."""
+    import os
+    import signal as signals
+    import time
+
+    out = tmp_path / "study"
+    proc = subprocess.Popen([sys.executable, "-m", "stz_reports.study", "report-grid", "--dir", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            start_new_session=True)
+    try:
+        for text in proc.stderr:
+            if text.startswith("[1/"):
+                break
+        if sig == signals.SIGINT:
+            os.killpg(proc.pid, sig)  # the whole group, as a terminal's Ctrl-C
+        else:
+            proc.send_signal(sig)
+        rest = proc.communicate(timeout=30)[1]
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signals.SIGKILL)
+        proc.wait()
+    assert proc.returncode == status
+    lines = [ln for ln in rest.splitlines() if not ln.startswith("[")]
+    assert len(lines) == 1, rest
+    assert lines[0].startswith(f"study: {word}; the points finished so far are kept"), rest
+    records = [json.loads(line) for line in (out / "report-screen.jsonl").read_text().splitlines()]
+    assert len(records) >= 1
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        raise AssertionError("a worker outlived the stage")
